@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because FindHDF5 probes the C compiler wrapper.
+project(dsag VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(DSAG_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(DSAG_FUZZ "Build libFuzzer targets (needs clang); otherwise fuzz targets build as corpus replay tests" OFF)
+option(DSAG_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(DSAG_BUILD_BENCH "Build the benchmarks" ON)
+option(DSAG_WITH_TORCH "Build the libtorch parts (classifier, model)" ON)
+
+include(cmake/DsagHelpers.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+if(DSAG_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
+
+# Build provenance: the git revision is written into every output file.
+execute_process(COMMAND git rev-parse --short=12 HEAD
+                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE DSAG_GIT_SHA OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT DSAG_GIT_SHA)
+  set(DSAG_GIT_SHA "unknown")
+endif()
+
+add_subdirectory(core)
+add_subdirectory(formats)
+add_subdirectory(refine)
+add_subdirectory(prep)
+add_subdirectory(classifier)
+add_subdirectory(metrics)
+add_subdirectory(model)
+add_subdirectory(render)
+add_subdirectory(cli)
+
+if(DSAG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(DSAG_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
