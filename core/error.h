@@ -1,0 +1,41 @@
+// Typed errors shared by every dsag library.
+//
+// Bad input raises InputError naming the source (a file or a stream name), the
+// field and what was expected versus found. Commands map InputError to exit
+// code 1 and anything else to exit code 2 (see cli/).
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace dsag::core {
+
+class InputError : public std::runtime_error {
+ public:
+  InputError(std::string source, std::string field, std::string message)
+      : std::runtime_error(Format(source, field, message)),
+        source_(std::move(source)),
+        field_(std::move(field)) {}
+
+  const std::string& source() const { return source_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  static std::string Format(const std::string& source, const std::string& field,
+                            const std::string& message) {
+    std::string out = source;
+    if (!field.empty()) out += ": " + field;
+    return out + ": " + message;
+  }
+
+  std::string source_;
+  std::string field_;
+};
+
+// A usage or configuration mistake (bad flag value, invalid option struct).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace dsag::core

@@ -1,0 +1,9 @@
+# Every *_test.cc here is one GoogleTest executable.
+file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+foreach(_src ${_tests})
+  get_filename_component(_name ${_src} NAME_WE)
+  dsag_test(core_${_name} SOURCES ${_src} DEPS dsag_core)
+endforeach()
+# The forward-kinematics test checks derivatives through ceres::Jet; dsag_core
+# itself stays free of Ceres.
+target_link_libraries(core_kinematics_test PRIVATE Ceres::ceres)
