@@ -1,0 +1,198 @@
+#include "formats/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace dsag::formats {
+namespace {
+
+using core::InputError;
+
+template <typename T>
+T Scalar(const YAML::Node& node, const std::string& source, const std::string& key,
+         const char* expected) {
+  if (!node.IsScalar()) throw InputError(source, key, std::string("expected ") + expected);
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(source, key,
+                     std::string("expected ") + expected + ", found '" + node.Scalar() + "'");
+  }
+}
+
+template <typename T>
+std::vector<T> List(const YAML::Node& node, const std::string& source, const std::string& key,
+                    const char* expected) {
+  if (!node.IsSequence())
+    throw InputError(source, key, std::string("expected a list of ") + expected);
+  std::vector<T> out;
+  for (size_t i = 0; i < node.size(); ++i)
+    out.push_back(Scalar<T>(node[i], source, key + "[" + std::to_string(i) + "]", expected));
+  return out;
+}
+
+void Assign(const ConfigBinder::Target& target, const YAML::Node& node, const std::string& source,
+            const std::string& key) {
+  std::visit(
+      [&](auto* field) {
+        using F = std::remove_pointer_t<decltype(field)>;
+        if constexpr (std::is_same_v<F, bool>) {
+          *field = Scalar<bool>(node, source, key, "true or false");
+        } else if constexpr (std::is_same_v<F, int>) {
+          *field = Scalar<int>(node, source, key, "an integer");
+        } else if constexpr (std::is_same_v<F, double>) {
+          *field = Scalar<double>(node, source, key, "a number");
+        } else if constexpr (std::is_same_v<F, std::string>) {
+          *field = Scalar<std::string>(node, source, key, "a string");
+        } else if constexpr (std::is_same_v<F, std::vector<int>>) {
+          *field = List<int>(node, source, key, "integers");
+        } else if constexpr (std::is_same_v<F, std::vector<double>>) {
+          *field = List<double>(node, source, key, "numbers");
+        } else {
+          *field = List<std::string>(node, source, key, "strings");
+        }
+      },
+      target);
+}
+
+void EmitValue(YAML::Emitter& out, const ConfigBinder::Target& target) {
+  std::visit(
+      [&](auto* field) {
+        using F = std::remove_pointer_t<decltype(field)>;
+        if constexpr (std::is_same_v<F, double>) {
+          out << YAML::Precision(17) << *field;
+        } else if constexpr (std::is_same_v<F, std::vector<int>> ||
+                             std::is_same_v<F, std::vector<double>> ||
+                             std::is_same_v<F, std::vector<std::string>>) {
+          out << YAML::Flow << YAML::BeginSeq;
+          for (const auto& v : *field) out << v;
+          out << YAML::EndSeq;
+        } else {
+          out << *field;
+        }
+      },
+      target);
+}
+
+}  // namespace
+
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+void ConfigBinder::Bind(const std::string& key, Target target, std::string help) {
+  if (index_.count(key)) throw core::UsageError("config key bound twice: " + key);
+  index_[key] = entries_.size();
+  entries_.push_back({key, target, std::move(help)});
+}
+
+std::vector<std::string> ConfigBinder::Keys() const {
+  std::vector<std::string> keys;
+  for (const auto& e : entries_) keys.push_back(e.key);
+  return keys;
+}
+
+void ConfigBinder::LoadString(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, "", std::string("malformed YAML: ") + e.what());
+  }
+  if (root.IsNull()) return;  // An empty file changes nothing.
+  if (!root.IsMap()) throw InputError(source, "", "expected a mapping of keys at the top level");
+
+  // Depth-first walk: a map whose dotted path is not itself bound is a section.
+  std::vector<std::pair<std::string, YAML::Node>> stack = {{"", root}};
+  while (!stack.empty()) {
+    auto [prefix, node] = stack.back();
+    stack.pop_back();
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      const std::string name = it->first.as<std::string>();
+      const std::string key = prefix.empty() ? name : prefix + "." + name;
+      auto found = index_.find(key);
+      if (found != index_.end()) {
+        Assign(entries_[found->second].target, it->second, source, key);
+        continue;
+      }
+      const bool is_section = it->second.IsMap() &&
+          std::any_of(entries_.begin(), entries_.end(),
+                      [&](const Entry& e) { return e.key.rfind(key + ".", 0) == 0; });
+      if (is_section) {
+        stack.push_back({key, it->second});
+        continue;
+      }
+      std::string closest;
+      size_t best = std::numeric_limits<size_t>::max();
+      for (const auto& e : entries_) {
+        const size_t d = EditDistance(key, e.key);
+        if (d < best) best = d, closest = e.key;
+      }
+      std::string message = "unknown key";
+      if (!closest.empty() && best <= std::max<size_t>(2, key.size() / 3))
+        message += " (did you mean '" + closest + "'?)";
+      std::string known;
+      for (const auto& e : entries_) known += (known.empty() ? "" : ", ") + e.key;
+      throw InputError(source, key, message + "; known keys: " + known);
+    }
+  }
+}
+
+void ConfigBinder::LoadFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "cannot open config file");
+  std::stringstream text;
+  text << in.rdbuf();
+  LoadString(text.str(), path);
+}
+
+std::string ConfigBinder::Dump() const {
+  // Rebuild the nesting from dotted keys so the output loads back unchanged.
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  std::vector<std::string> open;  // Currently open section path.
+  for (const auto& e : entries_) {
+    std::vector<std::string> parts;
+    std::stringstream ss(e.key);
+    for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+    size_t common = 0;
+    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common])
+      ++common;
+    while (open.size() > common) {
+      out << YAML::EndMap;
+      open.pop_back();
+    }
+    for (size_t i = common; i + 1 < parts.size(); ++i) {
+      out << YAML::Key << parts[i] << YAML::Value << YAML::BeginMap;
+      open.push_back(parts[i]);
+    }
+    if (!e.help.empty()) out << YAML::Comment(e.help);
+    out << YAML::Key << parts.back() << YAML::Value;
+    EmitValue(out, e.target);
+  }
+  while (!open.empty()) {
+    out << YAML::EndMap;
+    open.pop_back();
+  }
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace dsag::formats
