@@ -10,6 +10,14 @@ if(DSAG_SANITIZE)
   target_link_options(dsag_compile_options INTERFACE ${_dsag_san})
 endif()
 
+if(DSAG_FUZZ)
+  # Instrument the libraries too, not only the fuzz targets' own sources, so
+  # libFuzzer sees coverage of the parsers it drives.
+  set(_dsag_fuzz -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  target_compile_options(dsag_compile_options INTERFACE ${_dsag_fuzz})
+  target_link_options(dsag_compile_options INTERFACE -fsanitize=address,undefined)
+endif()
+
 # dsag_library(NAME SOURCES ... DEPS ...): one library target per folder,
 # named dsag_<folder>.
 function(dsag_library name)
