@@ -1,0 +1,68 @@
+// Plain-array inputs of the metrics commands: motion sets, labels, features
+// and saved Gaussian statistics, read from .npy / .npz (formats/npy.h) and
+// checked before any metric sees them.
+//
+// Motion arrays may be (N, T, D), (N, T, J, 3) or (N, T, P, J, 3), float32 or
+// float64, C or Fortran order; they are held as (N, T*D) float64 rows with
+// D = J*3 or P*J*3 (C order, so frame-major). Every error is a
+// core::InputError naming the file, the field and expected versus found; a
+// non-finite value is reported with its index in the file's shape.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "formats/npy.h"
+#include "metrics/frechet.h"
+#include "metrics/mmd.h"
+
+namespace dsag::metrics {
+
+struct MotionArray {
+  std::string source;
+  std::vector<int64_t> shape;  // As stored in the file.
+  int64_t n = 0;
+  int64_t frames = 0;
+  int64_t dim = 0;             // Values per frame.
+  std::vector<double> values;  // n * frames * dim, C order.
+
+  SequenceView View() const;
+};
+
+MotionArray MotionArrayFromNpy(const formats::NpyArray& array, const std::string& source);
+MotionArray LoadMotionArray(const std::string& path);
+
+// Throws when T or the values per frame differ (J, P or the layout).
+void CheckSameLayout(const MotionArray& real, const MotionArray& generated);
+
+// Integer labels of shape (N,) (int32, int64 or uint8). Each must be >= 0 and,
+// when num_classes > 0, < num_classes; expected_count < 0 skips the length check.
+std::vector<int64_t> LabelsFromNpy(const formats::NpyArray& array, const std::string& source,
+                                   int64_t expected_count, int64_t num_classes);
+std::vector<int64_t> LoadLabels(const std::string& path, int64_t expected_count,
+                                int64_t num_classes);
+
+struct FeatureArray {
+  std::string source;
+  int64_t n = 0;
+  int64_t dim = 0;
+  std::vector<double> values;  // n * dim, C order.
+
+  Eigen::Map<const RowMatrix> View() const;
+};
+
+// (N, D) float32 / float64, finite.
+FeatureArray FeaturesFromNpy(const formats::NpyArray& array, const std::string& source);
+FeatureArray LoadFeatures(const std::string& path);
+
+// pytorch-fid's layout: an .npz with mu (D,) and sigma (D, D).
+GaussianStats GaussianStatsFromNpz(const formats::NpzArchive& archive, const std::string& source);
+// An .npz of statistics or an .npy of (N, D) features, told apart by content.
+GaussianStats LoadGaussianStats(const std::string& path);
+// Writes mu and sigma as float64 with np.savez_compressed's layout; an
+// existing file is never overwritten (core::InputError).
+void SaveGaussianStats(const std::string& path, const GaussianStats& stats);
+
+}  // namespace dsag::metrics

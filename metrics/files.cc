@@ -1,0 +1,47 @@
+#include "metrics/files.h"
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "metrics/arrays.h"
+
+namespace dsag::metrics {
+
+MmdResult MmdFromFiles(const MmdFiles& files, const MmdOptions& options) {
+  if (files.real_labels.empty() != files.generated_labels.empty())
+    throw core::UsageError(
+        "give labels for both sets (--labels-real and --labels-generated) or "
+        "for neither");
+  const MotionArray real = LoadMotionArray(files.real);
+  const MotionArray generated = LoadMotionArray(files.generated);
+  CheckSameLayout(real, generated);
+  std::vector<int64_t> real_labels, generated_labels;
+  if (!files.real_labels.empty()) {
+    real_labels = LoadLabels(files.real_labels, real.n, files.num_classes);
+    generated_labels = LoadLabels(files.generated_labels, generated.n, files.num_classes);
+  }
+  return ComputeMmd(real.View(), generated.View(), real_labels, generated_labels, options,
+                    files.real, files.generated);
+}
+
+FidRun FidFromFiles(const FidFiles& files, const FrechetOptions& options) {
+  std::error_code error;
+  if (!files.save_stats.empty() && std::filesystem::exists(files.save_stats, error))
+    throw core::InputError(files.save_stats, "",
+                           "exists; statistics are never overwritten (remove it first)");
+  FidRun run;
+  run.real = LoadGaussianStats(files.real);
+  run.generated = LoadGaussianStats(files.generated);
+  run.result = FrechetDistance(run.real, run.generated, options, files.real, files.generated);
+  if (!files.save_stats.empty()) SaveGaussianStats(files.save_stats, run.real);
+  return run;
+}
+
+DiversityResult DiversityFromFiles(const std::string& features, const std::string& labels,
+                                   const DiversityOptions& options) {
+  const FeatureArray f = LoadFeatures(features);
+  const std::vector<int64_t> l = LoadLabels(labels, f.n, options.num_classes);
+  return ComputeDiversity(f.View(), l, options, features);
+}
+
+}  // namespace dsag::metrics

@@ -1,0 +1,136 @@
+#include "metrics/frechet.h"
+
+#include <fmt/core.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "core/error.h"
+
+namespace dsag::metrics {
+namespace {
+
+struct TraceSqrt {
+  double trace = 0.0;
+  double min_eigenvalue = 0.0;
+};
+
+// tr sqrt(S1 S2) via the symmetric S1^1/2 S2 S1^1/2; nullopt when an
+// eigensolver fails or the result is not finite (the reference's retry case).
+// Eigenvalues below numpy's matrix_rank tolerance (max |l| * D * eps) are
+// rounding noise of a rank-deficient matrix; they are taken as 0 because their
+// square roots (about 1e-7 for noise of 1e-14) would bias the trace upwards.
+Eigen::VectorXd RootOfSpectrum(const Eigen::VectorXd& eigenvalues) {
+  if (eigenvalues.size() == 0) return eigenvalues;
+  const double tolerance = eigenvalues.cwiseAbs().maxCoeff() *
+                           static_cast<double>(eigenvalues.size()) *
+                           std::numeric_limits<double>::epsilon();
+  return eigenvalues.unaryExpr([&](double l) { return l > tolerance ? std::sqrt(l) : 0.0; });
+}
+
+std::optional<TraceSqrt> TraceSqrtProduct(const Eigen::MatrixXd& s1, const Eigen::MatrixXd& s2) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> first(s1);
+  if (first.info() != Eigen::Success) return std::nullopt;
+  const Eigen::VectorXd root = RootOfSpectrum(first.eigenvalues());
+  const Eigen::MatrixXd s1_half =
+      first.eigenvectors() * root.asDiagonal() * first.eigenvectors().transpose();
+  Eigen::MatrixXd m = s1_half * s2 * s1_half;
+  m = 0.5 * (m + m.transpose()).eval();
+  if (!m.allFinite()) return std::nullopt;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> product(m, Eigen::EigenvaluesOnly);
+  if (product.info() != Eigen::Success) return std::nullopt;
+  TraceSqrt out;
+  out.min_eigenvalue = product.eigenvalues().size() ? product.eigenvalues().minCoeff() : 0.0;
+  out.trace = RootOfSpectrum(product.eigenvalues()).sum();
+  if (!std::isfinite(out.trace)) return std::nullopt;
+  return out;
+}
+
+void CheckStats(const GaussianStats& stats, const std::string& name) {
+  const Eigen::Index d = stats.mu.size();
+  if (d == 0) throw core::InputError(name, "mu", "expected at least one dimension, found 0");
+  if (stats.sigma.rows() != d || stats.sigma.cols() != d)
+    throw core::InputError(name, "sigma",
+                           fmt::format("expected shape ({0}, {0}) to match mu, found ({1}, {2})", d,
+                                       stats.sigma.rows(), stats.sigma.cols()));
+  if (!stats.mu.allFinite()) throw core::InputError(name, "mu", "contains NaN or inf");
+  if (!stats.sigma.allFinite()) throw core::InputError(name, "sigma", "contains NaN or inf");
+  const double scale = stats.sigma.cwiseAbs().maxCoeff();
+  const double asymmetry = (stats.sigma - stats.sigma.transpose()).cwiseAbs().maxCoeff();
+  if (asymmetry > 1e-9 * std::max(scale, 1e-300))
+    throw core::InputError(
+        name, "sigma",
+        fmt::format("expected a symmetric covariance, found max |S - S^T| = {:.3g}", asymmetry));
+}
+
+}  // namespace
+
+GaussianStats ComputeGaussianStats(const Eigen::Ref<const RowMatrix>& features,
+                                   const std::string& source) {
+  const Eigen::Index n = features.rows();
+  if (n < 2)
+    throw core::InputError(source, "features",
+                           fmt::format("N too small for a covariance: need at least 2 rows, "
+                                       "found {}",
+                                       n));
+  if (features.cols() < 1)
+    throw core::InputError(source, "features", "expected at least one feature column, found 0");
+  GaussianStats stats;
+  stats.count = n;
+  stats.mu = features.colwise().mean().transpose();
+  const RowMatrix centred = features.rowwise() - stats.mu.transpose();
+  stats.sigma = (centred.transpose() * centred) / static_cast<double>(n - 1);
+  // GEMM rounding is not exactly symmetric; np.cov is used symmetric downstream.
+  stats.sigma = 0.5 * (stats.sigma + stats.sigma.transpose()).eval();
+  return stats;
+}
+
+std::string FrechetOptions::Check() const {
+  if (!(eps > 0.0) || !std::isfinite(eps)) return fmt::format("eps must be > 0, found {}", eps);
+  if (!(max_imaginary >= 0.0))
+    return fmt::format("max_imaginary must be >= 0, found {}", max_imaginary);
+  return "";
+}
+
+FrechetResult FrechetDistance(const GaussianStats& real, const GaussianStats& generated,
+                              const FrechetOptions& options, const std::string& real_name,
+                              const std::string& generated_name) {
+  if (const std::string error = options.Check(); !error.empty()) throw core::UsageError(error);
+  CheckStats(real, real_name);
+  CheckStats(generated, generated_name);
+  if (real.mu.size() != generated.mu.size())
+    throw core::InputError(
+        generated_name, "mu",
+        fmt::format("feature dimension mismatch: {} has {}, {} has {}", real_name, real.mu.size(),
+                    generated_name, generated.mu.size()));
+  FrechetResult result;
+  std::optional<TraceSqrt> root = TraceSqrtProduct(real.sigma, generated.sigma);
+  if (!root) {
+    result.eps_retry = true;
+    const Eigen::MatrixXd offset =
+        Eigen::MatrixXd::Identity(real.sigma.rows(), real.sigma.cols()) * options.eps;
+    root = TraceSqrtProduct(real.sigma + offset, generated.sigma + offset);
+    if (!root)
+      throw core::InputError(
+          generated_name, "sigma",
+          fmt::format("tr sqrt(S1 S2) is not finite even after adding {} to both diagonals",
+                      options.eps));
+  }
+  result.imaginary = root->min_eigenvalue < 0.0 ? std::sqrt(-root->min_eigenvalue) : 0.0;
+  if (result.imaginary > options.max_imaginary)
+    throw core::InputError(
+        generated_name, "sigma",
+        fmt::format("imaginary component {:.6g} in sqrt(S1 S2) (above {}): a covariance is not "
+                    "positive semi-definite",
+                    result.imaginary, options.max_imaginary));
+  const Eigen::VectorXd diff = real.mu - generated.mu;
+  result.mean_term = diff.squaredNorm();
+  result.trace_sqrt = root->trace;
+  result.fid =
+      result.mean_term + real.sigma.trace() + generated.sigma.trace() - 2.0 * result.trace_sqrt;
+  return result;
+}
+
+}  // namespace dsag::metrics

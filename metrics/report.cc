@@ -1,0 +1,133 @@
+#include "metrics/report.h"
+
+#include <fmt/core.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace dsag::metrics {
+namespace {
+
+double Finite(double value, const char* name) {
+  if (!std::isfinite(value))
+    throw std::logic_error(fmt::format("{} is not finite ({}); refusing to print it", name, value));
+  return value;
+}
+
+const char* EstimateName(MmdVariant variant) {
+  return variant == MmdVariant::kDsag ? "biased_mmd2" : "sqrt_unbiased_mmd2";
+}
+
+const char* ReductionName(MmdVariant variant) {
+  return variant == MmdVariant::kDsag ? "mean_of_running_max_over_bandwidths"
+                                      : "max_over_bandwidths_skipping_nan";
+}
+
+}  // namespace
+
+nlohmann::ordered_json MmdJson(const MmdResult& result, const MmdOptions& options) {
+  nlohmann::ordered_json out;
+  if (options.compute_a) out["mmd_a"] = Finite(result.mmd_a, "mmd_a");
+  if (options.compute_s) out["mmd_s"] = Finite(result.mmd_s, "mmd_s");
+  out["variant"] = MmdVariantName(result.variant);
+  out["n_real"] = result.n_real;
+  out["n_generated"] = result.n_generated;
+  out["frames"] = result.frames;
+  out["values_per_frame"] = result.dim;
+  out["estimate"] = EstimateName(result.variant);
+  out["reduction"] = ReductionName(result.variant);
+  out["pooling"] = result.per_class ? "mean_over_classes" : "pooled";
+  out["bandwidths"] = MmdBandwidths();
+  if (!result.classes.empty()) {
+    nlohmann::ordered_json classes = nlohmann::ordered_json::array();
+    for (const ClassMmd& c : result.classes) {
+      nlohmann::ordered_json entry;
+      entry["label"] = c.label;
+      entry["n_real"] = c.n_real;
+      entry["n_generated"] = c.n_generated;
+      if (options.compute_a) entry["mmd_a"] = Finite(c.mmd_a, "class mmd_a");
+      if (options.compute_s) entry["mmd_s"] = Finite(c.mmd_s, "class mmd_s");
+      classes.push_back(entry);
+    }
+    out["classes"] = classes;
+  }
+  return out;
+}
+
+std::string MmdText(const MmdResult& result, const MmdOptions& options) {
+  std::string out;
+  if (options.compute_a) out += fmt::format("MMD-A  {:.6g}\n", Finite(result.mmd_a, "mmd_a"));
+  if (options.compute_s) out += fmt::format("MMD-S  {:.6g}\n", Finite(result.mmd_s, "mmd_s"));
+  out += fmt::format("variant {}: {}, {}, {}\n", MmdVariantName(result.variant),
+                     EstimateName(result.variant), ReductionName(result.variant),
+                     result.per_class ? "mean over classes" : "classes pooled");
+  out += fmt::format("N real {}, generated {}; T {}; {} values per frame; bandwidths 1e-4..1e9\n",
+                     result.n_real, result.n_generated, result.frames, result.dim);
+  if (!result.classes.empty()) {
+    out += "class      n    MMD-A        MMD-S\n";
+    for (const ClassMmd& c : result.classes)
+      out += fmt::format("{:<6} {:>6}    {:<12.6g} {:.6g}\n", c.label, c.n_real,
+                         options.compute_a ? Finite(c.mmd_a, "class mmd_a") : 0.0,
+                         options.compute_s ? Finite(c.mmd_s, "class mmd_s") : 0.0);
+  }
+  return out;
+}
+
+nlohmann::ordered_json FrechetJson(const FrechetResult& result, const GaussianStats& real,
+                                   const GaussianStats& generated) {
+  nlohmann::ordered_json out;
+  out["fid"] = Finite(result.fid, "fid");
+  out["n_real"] = real.count;
+  out["n_generated"] = generated.count;
+  out["dim"] = real.mu.size();
+  out["mean_term"] = Finite(result.mean_term, "mean_term");
+  out["trace_sqrt"] = Finite(result.trace_sqrt, "trace_sqrt");
+  out["eps_retry"] = result.eps_retry;
+  out["imaginary"] = Finite(result.imaginary, "imaginary");
+  out["route"] = "symmetric_eigen";
+  return out;
+}
+
+std::string FrechetText(const FrechetResult& result, const GaussianStats& real,
+                        const GaussianStats& generated) {
+  std::string out = fmt::format("FID  {:.6g}\n", Finite(result.fid, "fid"));
+  out += fmt::format("D {}; N real {}, generated {} (0: saved statistics); |mu1-mu2|^2 {:.6g}\n",
+                     real.mu.size(), real.count, generated.count, result.mean_term);
+  if (result.eps_retry) out += "note: needed the eps * I retry (singular product)\n";
+  return out;
+}
+
+nlohmann::ordered_json DiversityJson(const DiversityResult& result,
+                                     const DiversityOptions& options) {
+  nlohmann::ordered_json out;
+  out["diversity"] = Finite(result.diversity, "diversity");
+  out["multimodality"] = Finite(result.multimodality, "multimodality");
+  out["n"] = result.n;
+  out["num_classes"] = result.num_classes;
+  out["seed"] = options.seed;
+  out["diversity_pairs"] = options.diversity_pairs;
+  out["multimodality_pairs"] = options.multimodality_pairs;
+  out["rng"] = "numpy_legacy_randomstate";
+  return out;
+}
+
+std::string DiversityText(const DiversityResult& result, const DiversityOptions& options) {
+  std::string out = fmt::format("diversity      {:.6g}\n", Finite(result.diversity, "diversity"));
+  out += fmt::format("multimodality  {:.6g}\n", Finite(result.multimodality, "multimodality"));
+  out += fmt::format("N {}, {} classes; seed {} (NumPy RandomState); {} pairs, {} per class\n",
+                     result.n, result.num_classes, options.seed, options.diversity_pairs,
+                     options.multimodality_pairs);
+  return out;
+}
+
+nlohmann::ordered_json IntervalJson(const Interval& interval) {
+  nlohmann::ordered_json out;
+  out["mean"] = Finite(interval.mean, "mean");
+  out["half_width"] = Finite(interval.half_width, "half_width");
+  out["sigma"] = Finite(interval.sigma, "sigma");
+  out["count"] = interval.count;
+  out["rule"] = IntervalRuleName(interval.rule);
+  return out;
+}
+
+}  // namespace dsag::metrics
