@@ -150,9 +150,12 @@ std::string CheckSkeleton(const Skeleton& s) {
   const int n = s.num_joints();
   if (s.names.size() != s.parents.size()) return "names and parents differ in length";
   if (n == 0 || s.parents[0] != -1) return "joint 0 must be the root (parent -1)";
-  for (int j = 1; j < n; ++j) {
+  // Range-check every parent before walking any chain, so a walk never
+  // indexes outside the table.
+  for (int j = 1; j < n; ++j)
     if (s.parents[j] < 0 || s.parents[j] >= n || s.parents[j] == j)
       return "parent of joint " + std::to_string(j) + " is out of range";
+  for (int j = 1; j < n; ++j) {
     // Walking up from j must reach the root within n steps (no cycle).
     int k = j, steps = 0;
     while (k != 0 && steps++ <= n) k = s.parents[k];

@@ -49,7 +49,9 @@ Camera::Camera(const CameraOptions& options, int width, int height)
   const Eigen::AngleAxisd yaw(options.yaw_deg * kPi / 180, up_);
   const Eigen::Vector3d horizontal = yaw * forward;
   const Eigen::Vector3d right_h = up_.cross(horizontal).normalized();
-  const Eigen::AngleAxisd pitch(options.pitch_deg * kPi / 180, right_h);
+  // Rotating the eye direction by -pitch about right_h raises it: positive
+  // pitch looks down on the figure.
+  const Eigen::AngleAxisd pitch(-options.pitch_deg * kPi / 180, right_h);
   const Eigen::Vector3d back = (pitch * horizontal).normalized();  // From target to eye.
   const Eigen::Vector3d right = up_.cross(back).normalized();
   const Eigen::Vector3d up = back.cross(right).normalized();
@@ -69,6 +71,7 @@ void Camera::Fit(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   const double fill = 0.85;
   const double half_extent_px = 0.5 * fill * std::min(width_, height_);
   ortho_px_per_m_ = half_extent_px / radius;
+  radius_ = radius;
   distance_ = radius * focal_px_ / half_extent_px + radius;
 }
 

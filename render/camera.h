@@ -40,6 +40,8 @@ class Camera {
   int width() const { return width_; }
   int height() const { return height_; }
   const Eigen::Vector3d& target() const { return target_; }
+  // Half-size in metres of the region Fit() framed.
+  double radius() const { return radius_; }
 
  private:
   CameraOptions options_;
@@ -50,6 +52,7 @@ class Camera {
   double distance_ = 4.0;  // Perspective: eye distance from the target.
   double focal_px_ = 500;  // Perspective focal length in pixels.
   double ortho_px_per_m_ = 150;
+  double radius_ = 1.0;
 };
 
 }  // namespace dsag::render

@@ -149,7 +149,9 @@ void SequenceRenderer::DrawGrid(cv::Mat* image) const {
   const Vector3d a = std::abs(up.z()) > 0.5 ? Vector3d(1, 0, 0) : Vector3d(0, 0, 1);
   const Vector3d b = up.cross(a);
   const Vector3d centre = camera_.target() - (camera_.target().dot(up) - ground_) * up;
-  const double step = 0.5, extent = 3.0;
+  // The grid covers the framed region and a little more, in whole steps.
+  const double step = 0.5;
+  const double extent = step * std::ceil(std::clamp(1.6 * camera_.radius(), 1.0, 6.0) / step);
   for (double s = -extent; s <= extent + 1e-9; s += step) {
     for (int axis = 0; axis < 2; ++axis) {
       const Vector3d dir = axis == 0 ? a : b, off = axis == 0 ? b : a;

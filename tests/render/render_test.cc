@@ -88,6 +88,12 @@ TEST(RenderTest, UpAxisAndYawRotateTheView) {
   SequenceRenderer side(s, q, o, "");
   EXPECT_GT(std::abs(side.camera().Project({0, 0, 1}).x() - 320), 100);
   EXPECT_NEAR(side.camera().Project({1, 0, 0}).x(), 320, 1e-6);
+  // Positive pitch looks down from above: on the ground, a point nearer the
+  // camera (+z, the figure's front) appears lower in the image than one behind.
+  o = Plain();
+  o.camera.pitch_deg = 30;
+  SequenceRenderer above(s, q, o, "");
+  EXPECT_GT(above.camera().Project({0, -1, 1}).y(), above.camera().Project({0, -1, -1}).y());
 }
 
 TEST(RenderTest, SameInputGivesSameBytes) {
