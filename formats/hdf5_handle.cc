@@ -426,7 +426,12 @@ File File::Create(const std::string& path) {
   PlistId fapl(H5Pcreate(H5P_FILE_ACCESS));
   if (!fapl.valid() || H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_V110) < 0)
     h5::Fail(path, "", "cannot set up file properties");
-  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl.get());
+  // The root group's header would otherwise carry creation/modification
+  // times, so two writes a second apart would differ in bytes.
+  PlistId fcpl(H5Pcreate(H5P_FILE_CREATE));
+  if (!fcpl.valid() || H5Pset_obj_track_times(fcpl.get(), 0) < 0)
+    h5::Fail(path, "", "cannot set up file creation properties");
+  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_EXCL, fcpl.get(), fapl.get());
   if (id < 0) h5::Fail(path, "", "cannot create HDF5 file");
   // A file being written has no size bound yet: reads back are not limited.
   return File(FileId(id), path, std::numeric_limits<uint64_t>::max() / (2 * kMaxExpansion),

@@ -1,6 +1,9 @@
 #include "formats/dataset.h"
 
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
 #include <hdf5.h>
 #include <tbb/parallel_for.h>
 #include <unistd.h>
@@ -381,6 +384,8 @@ TEST_F(DatasetFileTest, OmitsRotationsWhenNoActorHasThem) {
 TEST_F(DatasetFileTest, WritesIdenticalBytesForIdenticalInput) {
   const core::Dataset d = RandomDataset({{20, 2}, {7, 1}}, 10);
   WriteDataset(Path("a.h5"), d);
+  // Object headers must carry no timestamps: a write a second later is the same.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
   WriteDataset(Path("b.h5"), d);
   EXPECT_EQ(Bytes(Path("a.h5")), Bytes(Path("b.h5")));
 }
