@@ -183,9 +183,10 @@ std::string ConfigBinder::Dump() const {
       out << YAML::Key << parts[i] << YAML::Value << YAML::BeginMap;
       open.push_back(parts[i]);
     }
-    if (!e.help.empty()) out << YAML::Comment(e.help);
     out << YAML::Key << parts.back() << YAML::Value;
     EmitValue(out, e.target);
+    // yaml-cpp attaches a comment to the line it is emitted on: after the value.
+    if (!e.help.empty()) out << YAML::Comment(e.help);
   }
   while (!open.empty()) {
     out << YAML::EndMap;

@@ -111,7 +111,8 @@ TEST(ConfigTest, DumpLoadsBackToTheSameValues) {
   EXPECT_EQ(b.tolerance, a.tolerance);
   EXPECT_EQ(b.names, a.names);
   EXPECT_TRUE(b.ids.empty());
-  EXPECT_NE(text.find("iterations of the solver"), std::string::npos) << text;
+  // The help comment sits on its own key's line.
+  EXPECT_NE(text.find("max_iterations: 11  # iterations of the solver"), std::string::npos) << text;
 }
 
 TEST(ConfigTest, MissingFileIsAnInputError) {
