@@ -1,0 +1,75 @@
+#include "cli/common.h"
+
+#include <spdlog/spdlog.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <iostream>
+
+#include "core/error.h"
+#include "core/logging.h"
+#include "core/version.h"
+#include "model/torch_runtime.h"
+
+namespace dsag::cli {
+
+struct Runtime::Impl {
+  std::unique_ptr<tbb::global_control> control;
+};
+
+void AddCommonOptions(CLI::App* app, CommonOptions* options) {
+  // --help shows every option's default value.
+  app->option_defaults()->always_capture_default();
+  app->add_option("--threads", options->threads, "Worker threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_flag("-v,--verbose", options->verbosity, "More log output (repeatable)");
+  app->add_flag("-q,--quiet", options->quiet, "Only warnings and errors");
+}
+
+Runtime::Runtime(const CommonOptions& options) : impl_(new Impl) {
+  threads_ = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
+  impl_->control = std::make_unique<tbb::global_control>(
+      tbb::global_control::max_allowed_parallelism, threads_);
+  model::SetTorchThreads(threads_);
+  // Logs go to stderr: stdout carries only a command's results (JSON, text).
+  core::SetupLogging(options.quiet ? -1 : options.verbosity);
+}
+
+Runtime::~Runtime() = default;
+
+int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
+  }
+  try {
+    return body();
+  } catch (const core::InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const core::UsageError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return kExitInternal;
+  }
+}
+
+std::string CommandLine(int argc, char** argv) {
+  std::string out = "dsag";
+  for (int i = 0; i < argc; ++i) {
+    out += ' ';
+    out += argv[i];
+  }
+  return out;
+}
+
+void PrintJson(const nlohmann::json& json) { std::cout << json.dump(2) << "\n"; }
+void PrintJson(const nlohmann::ordered_json& json) { std::cout << json.dump(2) << "\n"; }
+
+std::string DsagVersion() { return core::Version(); }
+std::string GitSha() { return core::GitSha(); }
+
+}  // namespace dsag::cli

@@ -1,0 +1,129 @@
+// validate, inspect and render on files written by our writer.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "formats/dataset.h"
+#include "tests/cli/run_dsag.h"
+#include "tests/cli/tiny_dataset.h"
+
+namespace dsag::testing {
+namespace {
+
+class DatasetCommandsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = dir_.File("tiny.h5");
+    formats::WriteDataset(path_, TinyDataset());
+  }
+  TempDir dir_;
+  std::string path_;
+};
+
+TEST_F(DatasetCommandsTest, ValidateAcceptsASoundFile) {
+  const auto r = RunDsag({"validate", path_});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("ok"), std::string::npos) << r.out;
+}
+
+TEST_F(DatasetCommandsTest, ValidateRejectsATruncatedFileWithAReason) {
+  const auto size = std::filesystem::file_size(path_);
+  std::filesystem::resize_file(path_, size / 2);
+  const auto r = RunDsag({"validate", "--json", path_});
+  EXPECT_EQ(r.exit_code, 1);
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j["ok"].get<bool>());
+  ASSERT_FALSE(j["problems"].empty());
+}
+
+TEST_F(DatasetCommandsTest, ValidateReportsAMissingFile) {
+  const auto r = RunDsag({"validate", dir_.File("nope.h5")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("nope.h5"), std::string::npos) << r.err;
+}
+
+TEST_F(DatasetCommandsTest, InspectCountsClassesSplitsAndRejects) {
+  const auto r = RunDsag({"inspect", "--json", path_});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["num_sequences"], 6);
+  EXPECT_EQ(j["skeleton"], "smplh52");
+  EXPECT_EQ(j["max_actors"], 2);
+  EXPECT_EQ(j["total_frames"], 3 * (24 + 25));
+  EXPECT_EQ(j["lengths"]["min"], 24);
+  EXPECT_EQ(j["lengths"]["max"], 25);
+  EXPECT_EQ(j["actors"]["1"], 4);
+  EXPECT_EQ(j["actors"]["2"], 2);
+  ASSERT_EQ(j["classes"].size(), 3u);
+  EXPECT_EQ(j["classes"][2]["name"], "shake hands");
+  EXPECT_EQ(j["classes"][2]["source_id"], 58);
+  EXPECT_EQ(j["classes"][0]["sequences"], 2);
+  EXPECT_EQ(j["classes"][0]["splits"]["xsub"]["train"], 1);
+  EXPECT_EQ(j["classes"][0]["splits"]["xsub"]["test"], 1);
+  EXPECT_EQ(j["rejects"]["total"], 1);
+  EXPECT_EQ(j["rejects"]["by_reason"]["too_short"], 1);
+  const auto text = RunDsag({"inspect", path_});
+  EXPECT_NE(text.out.find("shake hands"), std::string::npos) << text.out;
+}
+
+TEST_F(DatasetCommandsTest, RenderWritesAContactSheetOfTheRequestedLayout) {
+  const std::string png = dir_.File("sheet.png");
+  const auto r = RunDsag({"render", "--in", path_, "--name", "S001C001P001R001A058", "--out", png,
+                          "--sheet", "6", "--columns", "3"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cv::Mat img = cv::imread(png);
+  EXPECT_EQ(img.cols, 3 * 320);
+  EXPECT_EQ(img.rows, 2 * 240);
+}
+
+TEST_F(DatasetCommandsTest, RenderComparesTwoFilesInOneVideo) {
+  const std::string mp4 = dir_.File("cmp.mp4");
+  const auto r = RunDsag({"render", "--in", path_, "--index", "1", "--out", mp4, "--compare", path_,
+                          "--size", "320x240"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  cv::VideoCapture cap(mp4);
+  ASSERT_TRUE(cap.isOpened());
+  EXPECT_EQ(static_cast<int>(cap.get(cv::CAP_PROP_FRAME_WIDTH)), 640);
+  int frames = 0;
+  for (cv::Mat f; cap.read(f);) ++frames;
+  EXPECT_EQ(frames, 25);  // Sequence 1 of class 0 has 24 + 1 frames.
+}
+
+TEST_F(DatasetCommandsTest, RenderRejectsBadSelections) {
+  EXPECT_EQ(RunDsag({"render", "--in", path_, "--index", "99", "--out", dir_.File("x.png")}).exit_code, 1);
+  const auto r = RunDsag({"render", "--in", path_, "--name", "S999", "--out", dir_.File("x.png")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no sequence named S999"), std::string::npos) << r.err;
+  EXPECT_EQ(RunDsag({"render", "--in", path_, "--size", "big", "--out", dir_.File("x.png")}).exit_code, 1);
+}
+
+TEST_F(DatasetCommandsTest, RefineWritesAValidDatasetWithItsSummaryColumns) {
+  for (const char* method : {"ceres", "savgol", "one-euro", "none"}) {
+    const std::string out = dir_.File(std::string("refined-") + method + ".h5");
+    const auto r = RunDsag({"refine", "--in", path_, "--out", out, "--method", method});
+    ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["sequences"], 6) << method;
+    EXPECT_EQ(RunDsag({"validate", out}).exit_code, 0) << method;
+    const auto d = formats::ReadDataset(out);
+    ASSERT_EQ(d.sequences.size(), 6u);
+    EXPECT_TRUE(d.sequences[0].columns.count("refine_status")) << method;
+  }
+}
+
+TEST_F(DatasetCommandsTest, RefineRejectsAnUnknownMethodAndConfigKey) {
+  EXPECT_EQ(RunDsag({"refine", "--in", path_, "--out", dir_.File("x.h5"), "--method", "magic"}).exit_code, 1);
+  const std::string config = dir_.File("bad.yaml");
+  std::ofstream(config) << "solver:\n  max_iteratons: 3\n";
+  const auto r = RunDsag({"refine", "--in", path_, "--out", dir_.File("x.h5"), "--config", config});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("max_iteratons"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("x.h5")));
+}
+
+}  // namespace
+}  // namespace dsag::testing
