@@ -1,0 +1,66 @@
+// dsag synth: the procedural NTU-style corpus in ExPose or VIBE file layouts
+// plus its clean truth (prep/synth.h does the work).
+#include <chrono>
+
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "core/version.h"
+#include "prep/synth.h"
+
+namespace dsag::cli {
+
+int RunSynth(int argc, char** argv) {
+  CLI::App app("Write a synthetic NTU-style corpus in ExPose or VIBE layouts with its truth",
+               "dsag synth");
+  CommonOptions common;
+  std::string out, format, config, joblib_variant;
+  int classes = 0, per_class = 0, seed = 0;
+  bool force = false;
+  AddCommonOptions(&app, &common);
+  app.add_option("--out", out, "Output folder (must be empty unless --force)")->required();
+  app.add_option("--format", format, "expose | vibe")
+      ->required()
+      ->check(CLI::IsMember({"expose", "vibe"}));
+  app.add_option("--config", config, "YAML config (configs/synth.yaml lists every knob)");
+  app.add_option("--classes", classes, "Action classes, 1..120 (default 20)")
+      ->check(CLI::Range(1, 120));
+  app.add_option("--per-class", per_class, "Sequences per class (default 12)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--seed", seed, "Random seed (default 0)")->check(CLI::NonNegativeNumber);
+  app.add_option(
+         "--joblib-variant", joblib_variant,
+         "vibe: old = protocol 3 unaligned (joblib 0.14, default), new = protocol 4 aligned")
+      ->check(CLI::IsMember({"old", "new"}));
+  app.add_flag("--force", force, "Write into a non-empty folder, replacing a previous corpus");
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    // Defaults, then the config file, then flags given on the command line.
+    prep::SynthOptions options;
+    formats::ConfigBinder binder;
+    prep::BindSynthOptions(&options, &binder);
+    if (!config.empty()) binder.LoadFile(config);
+    if (app.count("--classes")) options.corpus.classes = classes;
+    if (app.count("--per-class")) options.corpus.per_class = per_class;
+    if (app.count("--seed")) options.corpus.seed = seed;
+    if (app.count("--joblib-variant")) options.joblib_variant = joblib_variant;
+    const auto start = std::chrono::steady_clock::now();
+    const prep::SynthSummary s = prep::WriteSynthCorpus(
+        options, prep::ParseSynthFormat(format), out, force,
+        core::MakeProvenance("synth", CommandLine(argc, argv), binder.Dump()));
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    PrintJson(nlohmann::ordered_json{{"out", out},
+                                     {"format", format},
+                                     {"classes", options.corpus.classes},
+                                     {"sequences", s.sequences},
+                                     {"frames", s.frames},
+                                     {"detections", s.detections},
+                                     {"files", s.files},
+                                     {"bytes", s.bytes},
+                                     {"seconds", seconds},
+                                     {"threads", runtime.threads()}});
+    return kExitOk;
+  });
+}
+
+}  // namespace dsag::cli

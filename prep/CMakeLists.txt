@@ -1,0 +1,13 @@
+# prep/: estimator adapters, tracking, filters, the prep pipeline and the
+# synth corpus (its generator, corruption model and ExPose/VIBE writers).
+dsag_library(prep
+  SOURCES
+    file_output.cc
+    synth.cc
+    synth_actions.cc
+    synth_corruption.cc
+    synth_landmarks.cc
+    expose_writer.cc
+    vibe_writer.cc
+  DEPS
+    dsag_core dsag_formats dsag_refine TBB::tbb)
