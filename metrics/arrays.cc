@@ -2,10 +2,12 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/resample.h"
 
 namespace dsag::metrics {
 namespace {
@@ -227,6 +229,53 @@ void SaveGaussianStats(const std::string& path, const GaussianStats& stats) {
   archive["sigma"] = formats::NpyArray::FromDouble(
       {d, d}, std::vector<double>(sigma.data(), sigma.data() + d * d));
   formats::WriteNpz(path, archive, /*compressed=*/true);
+}
+
+const char* LengthPolicyName(LengthPolicy policy) {
+  return policy == LengthPolicy::kPadLast ? "pad_last" : "resample_linear";
+}
+
+MotionArray MotionArrayFromSequences(const std::vector<core::Sequence>& sequences, int num_joints,
+                                     int64_t frames, int actors, LengthPolicy policy,
+                                     const std::string& source) {
+  if (frames < 1 || num_joints < 1 || (actors != 1 && actors != 2))
+    throw core::UsageError("MotionArrayFromSequences: need frames >= 1, joints >= 1, actors 1 or 2");
+  MotionArray m;
+  m.source = source;
+  m.n = static_cast<int64_t>(sequences.size());
+  m.frames = frames;
+  const int64_t per_actor = static_cast<int64_t>(num_joints) * 3;
+  m.dim = actors * per_actor;
+  m.shape = {m.n, frames, actors, num_joints, 3};
+  m.values.assign(static_cast<size_t>(m.n * frames * m.dim), 0.0);
+  core::ResampleOptions linear;  // Linear values, the default.
+  std::vector<double> in, out(static_cast<size_t>(frames * per_actor));
+  for (int64_t i = 0; i < m.n; ++i) {
+    const core::Sequence& q = sequences[i];
+    if (q.actors.empty() || q.num_frames < 1)
+      throw core::InputError(source, "sequence '" + q.name + "'", "has no frames or no actor");
+    for (int p = 0; p < actors; ++p) {
+      const core::ActorMotion& a = q.actors[std::min<size_t>(p, q.actors.size() - 1)];
+      if (a.joints.size() != static_cast<size_t>(q.num_frames * per_actor))
+        throw core::InputError(source, "sequence '" + q.name + "' joints",
+                               "expected " + std::to_string(q.num_frames) + " x " +
+                                   std::to_string(num_joints) + " x 3 values, found " +
+                                   std::to_string(a.joints.size()));
+      in.assign(a.joints.begin(), a.joints.end());
+      if (policy == LengthPolicy::kResample) {
+        core::ResampleValues(in.data(), q.num_frames, per_actor, frames, linear, out.data());
+      } else {
+        for (int64_t t = 0; t < frames; ++t) {
+          const int64_t src = std::min<int64_t>(t, q.num_frames - 1);
+          std::copy_n(in.begin() + src * per_actor, per_actor, out.begin() + t * per_actor);
+        }
+      }
+      for (int64_t t = 0; t < frames; ++t)
+        std::copy_n(out.begin() + t * per_actor, per_actor,
+                    m.values.begin() + (i * frames + t) * m.dim + p * per_actor);
+    }
+  }
+  return m;
 }
 
 }  // namespace dsag::metrics

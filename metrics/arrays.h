@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "core/sequence.h"
 #include "formats/npy.h"
 #include "metrics/frechet.h"
 #include "metrics/mmd.h"
@@ -33,6 +34,24 @@ struct MotionArray {
 
 MotionArray MotionArrayFromNpy(const formats::NpyArray& array, const std::string& source);
 MotionArray LoadMotionArray(const std::string& path);
+
+// How sequences of different length are brought to the protocol's T
+// (PROTOCOL.md §5); every report names the policy it used.
+enum class LengthPolicy {
+  kPadLast,   // Cut after T frames, or repeat the last frame up to T (the DSAG release).
+  kResample,  // Linear resampling of the whole sequence to T frames.
+};
+const char* LengthPolicyName(LengthPolicy policy);
+
+// Joints of dataset sequences as an (N, T, P*J*3) motion array in metres,
+// frame-major, actor-major within a frame. With actors = 2 a one-actor
+// sequence is duplicated into the second slot, as DSAG does; with actors = 1
+// only the first actor is used. Frames where an actor is not valid keep their
+// stored values. Throws InputError (naming `source` and the sequence) when a
+// sequence has no joints of the expected size.
+MotionArray MotionArrayFromSequences(const std::vector<core::Sequence>& sequences, int num_joints,
+                                     int64_t frames, int actors, LengthPolicy policy,
+                                     const std::string& source);
 
 // Throws when T or the values per frame differ (J, P or the layout).
 void CheckSameLayout(const MotionArray& real, const MotionArray& generated);

@@ -276,3 +276,55 @@ TEST(ReportTest, TextAndJsonOfEveryCommandNameTheirConventions) {
 
 }  // namespace
 }  // namespace dsag::metrics
+
+namespace dsag::metrics {
+namespace {
+
+core::Sequence Ramp(const std::string& name, int frames, int actors, int J) {
+  core::Sequence q;
+  q.name = name;
+  q.num_frames = frames;
+  for (int p = 0; p < actors; ++p) {
+    core::ActorMotion a;
+    for (int t = 0; t < frames; ++t)
+      for (int k = 0; k < J * 3; ++k) a.joints.push_back(static_cast<float>(100 * p + t));
+    q.actors.push_back(a);
+  }
+  return q;
+}
+
+TEST(SequencesToArrayTest, PadsWithTheLastFrameAndDuplicatesSingleActors) {
+  const auto m = MotionArrayFromSequences({Ramp("a", 3, 1, 2), Ramp("b", 5, 2, 2)}, 2, 4, 2,
+                                          LengthPolicy::kPadLast, "test");
+  ASSERT_EQ(m.n, 2);
+  ASSERT_EQ(m.frames, 4);
+  ASSERT_EQ(m.dim, 12);
+  // Sequence a: frames 0,1,2,2 in both actor slots.
+  EXPECT_EQ(m.values[(0 * 4 + 3) * 12 + 0], 2.0);
+  EXPECT_EQ(m.values[(0 * 4 + 3) * 12 + 6], 2.0);
+  // Sequence b: cut after 4 frames; actor 2 in slot 2.
+  EXPECT_EQ(m.values[(1 * 4 + 3) * 12 + 0], 3.0);
+  EXPECT_EQ(m.values[(1 * 4 + 3) * 12 + 6], 103.0);
+}
+
+TEST(SequencesToArrayTest, ResamplesLinearlyToTheProtocolLength) {
+  const auto m = MotionArrayFromSequences({Ramp("a", 3, 1, 1)}, 1, 5, 1, LengthPolicy::kResample,
+                                          "test");
+  ASSERT_EQ(m.dim, 3);
+  // A ramp 0,1,2 resampled to 5 frames stays a ramp from ~0 to ~2.
+  for (int t = 1; t < 5; ++t) EXPECT_GE(m.values[t * 3], m.values[(t - 1) * 3]);
+  EXPECT_NEAR(m.values[0], 0.0, 0.3);
+  EXPECT_NEAR(m.values[4 * 3], 2.0, 0.3);
+}
+
+TEST(SequencesToArrayTest, WrongJointCountIsAnInputErrorNamingTheSequence) {
+  try {
+    MotionArrayFromSequences({Ramp("S001", 3, 1, 2)}, 3, 4, 1, LengthPolicy::kPadLast, "x.h5");
+    FAIL();
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("S001"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace dsag::metrics
