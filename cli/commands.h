@@ -1,0 +1,16 @@
+// One Run* function per command. Each receives argv with argv[0] = the
+// command's name and returns the process exit code (cli/common.h).
+#pragma once
+
+namespace dsag::cli {
+
+int RunVersion(int argc, char** argv);
+int RunInspect(int argc, char** argv);
+int RunValidate(int argc, char** argv);
+int RunDemo(int argc, char** argv);
+int RunSynth(int argc, char** argv);
+int RunRefine(int argc, char** argv);
+int RunRender(int argc, char** argv);
+int RunMetrics(int argc, char** argv);
+
+}  // namespace dsag::cli

@@ -1,0 +1,52 @@
+// Helpers every command shares: threads, logging, exit codes, JSON output.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace dsag::cli {
+
+enum ExitCode { kExitOk = 0, kExitBadInput = 1, kExitInternal = 2 };
+
+// Flags every command takes.
+struct CommonOptions {
+  int threads = 0;     // 0: all cores.
+  int verbosity = 0;   // -v: debug logs.
+  bool quiet = false;  // -q: warnings and errors only.
+};
+
+void AddCommonOptions(CLI::App* app, CommonOptions* options);
+
+// Applies the thread count to oneTBB and libtorch for the lifetime of the
+// object and sets up logging. Create it after parsing.
+class Runtime {
+ public:
+  explicit Runtime(const CommonOptions& options);
+  ~Runtime();
+  int threads() const { return threads_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  int threads_ = 1;
+};
+
+// Parses argv into `app` and runs `body`, mapping errors to exit codes:
+// CLI11 parse errors and InputError/UsageError -> 1, anything else -> 2.
+int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+
+// The command line as one string, for provenance.
+std::string CommandLine(int argc, char** argv);
+
+// Prints a JSON object on stdout (indent 2, newline).
+void PrintJson(const nlohmann::json& json);
+void PrintJson(const nlohmann::ordered_json& json);
+
+std::string DsagVersion();
+std::string GitSha();
+
+}  // namespace dsag::cli

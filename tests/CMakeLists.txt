@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Interop tests call Debian's interpreter explicitly: a python3 earlier on PATH
+# may lack python3-numpy / python3-h5py / python3-joblib.
+set(DSAG_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, h5py and joblib for interop tests")
+
+add_subdirectory(core)
+add_subdirectory(formats)
+add_subdirectory(cli)
+add_subdirectory(render)
+add_subdirectory(refine)
+add_subdirectory(prep)
+add_subdirectory(fuzz)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/metrics/CMakeLists.txt)
+  add_subdirectory(metrics)
+endif()

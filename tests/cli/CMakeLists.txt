@@ -1,0 +1,8 @@
+# End-to-end tests of the dsag binary: they run it as a user would.
+file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+foreach(_src ${_tests})
+  get_filename_component(_name ${_src} NAME_WE)
+  dsag_test(cli_${_name} SOURCES ${_src} run_dsag.cc DEPS dsag_formats dsag_core dsag_render nlohmann_json::nlohmann_json)
+  target_compile_definitions(cli_${_name} PRIVATE DSAG_BINARY_PATH="$<TARGET_FILE:dsag>")
+  add_dependencies(cli_${_name} dsag)
+endforeach()
