@@ -5,8 +5,10 @@
 // code 1 and anything else to exit code 2 (see cli/).
 #pragma once
 
+#include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace dsag::core {
 
@@ -37,5 +39,24 @@ class UsageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// Renders text or bytes read from a file for an error message: quoted,
+// printable ASCII kept, everything else (and the quote and backslash)
+// escaped as \xNN, cut after max_len characters with "...".
+inline std::string QuoteForError(std::string_view s, size_t max_len = 80) {
+  std::string out = "'";
+  for (size_t i = 0; i < s.size() && i < max_len; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c >= 0x20 && c < 0x7f && c != '\'' && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
+      out += buf;
+    }
+  }
+  if (s.size() > max_len) out += "...";
+  return out + "'";
+}
 
 }  // namespace dsag::core

@@ -37,21 +37,7 @@ constexpr int kMaxLiteralDepth = 32;
 constexpr char kArraySource[] = "npy array";
 
 // Renders bytes for an error message: printable ASCII kept, the rest escaped.
-std::string Quote(std::string_view s, size_t max_len = 80) {
-  std::string out = "'";
-  for (size_t i = 0; i < s.size() && i < max_len; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    if (c >= 0x20 && c < 0x7f && c != '\'') {
-      out += static_cast<char>(c);
-    } else {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
-      out += buf;
-    }
-  }
-  if (s.size() > max_len) out += "...";
-  return out + "'";
-}
+std::string Quote(std::string_view s, size_t max_len = 80) { return core::QuoteForError(s, max_len); }
 
 // --- A Python literal subset: what ast.literal_eval accepts in NumPy headers ---
 

@@ -36,21 +36,7 @@ namespace {
 using core::InputError;
 
 // Renders bytes for an error message: printable ASCII kept, the rest escaped.
-std::string Quote(const std::string& s, size_t max_len = 60) {
-  std::string out = "'";
-  for (size_t i = 0; i < s.size() && i < max_len; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    if (c >= 0x20 && c < 0x7f && c != '\'' && c != '\\') {
-      out += static_cast<char>(c);
-    } else {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
-      out += buf;
-    }
-  }
-  if (s.size() > max_len) out += "...";
-  return out + "'";
-}
+std::string Quote(std::string_view s, size_t max_len = 60) { return core::QuoteForError(s, max_len); }
 
 std::string DescrName(DType dtype, size_t itemsize) {
   switch (dtype) {
