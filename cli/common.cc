@@ -58,10 +58,19 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
 }
 
 std::string CommandLine(int argc, char** argv) {
+  // --threads never changes a result (every command is deterministic in its
+  // thread count), so it is left out: outputs of runs that differ only in
+  // threads stay byte-identical.
   std::string out = "dsag";
   for (int i = 0; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--threads" && i + 1 < argc) {
+      ++i;
+      continue;
+    }
+    if (arg.rfind("--threads=", 0) == 0) continue;
     out += ' ';
-    out += argv[i];
+    out += arg;
   }
   return out;
 }

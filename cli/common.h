@@ -39,7 +39,7 @@ class Runtime {
 // CLI11 parse errors and InputError/UsageError -> 1, anything else -> 2.
 int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 
-// The command line as one string, for provenance.
+// The command line as one string, for provenance (without --threads).
 std::string CommandLine(int argc, char** argv);
 
 // Prints a JSON object on stdout (indent 2, newline).
