@@ -8,6 +8,11 @@ if(DSAG_SANITIZE)
   set(_dsag_san -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_compile_options(dsag_compile_options INTERFACE ${_dsag_san})
   target_link_options(dsag_compile_options INTERFACE ${_dsag_san})
+  # Eigen turns its "malloc is already aligned" assumption off under ASan and
+  # then frees with its own offset scheme, which breaks on matrices allocated
+  # inside the (uninstrumented) Debian Ceres library. glibc's malloc is 16-byte
+  # aligned, all Eigen needs without -mavx, so keep the assumption on.
+  target_compile_definitions(dsag_compile_options INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 if(DSAG_FUZZ)
