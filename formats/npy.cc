@@ -358,23 +358,6 @@ std::string DescrOf(DType dtype, size_t itemsize) {
   throw std::invalid_argument("unknown DType");
 }
 
-size_t FixedItemsize(DType dtype) {
-  switch (dtype) {
-    case DType::kFloat32:
-    case DType::kInt32:
-      return 4;
-    case DType::kFloat64:
-    case DType::kInt64:
-      return 8;
-    case DType::kUInt8:
-    case DType::kBool:
-      return 1;
-    case DType::kUnicode:
-    case DType::kBytes:
-      return 0;
-  }
-  return 0;
-}
 
 // Element count of a shape; false on a negative dimension or overflow.
 bool ShapeProduct(const std::vector<int64_t>& shape, uint64_t* count) {
@@ -1108,6 +1091,24 @@ void WriteFileAtomic(const std::string& path, const uint8_t* bytes, size_t size)
     ::fsync(dir);
     ::close(dir);
   }
+}
+
+size_t FixedItemsize(DType dtype) {
+  switch (dtype) {
+    case DType::kFloat32:
+    case DType::kInt32:
+      return 4;
+    case DType::kFloat64:
+    case DType::kInt64:
+      return 8;
+    case DType::kUInt8:
+    case DType::kBool:
+      return 1;
+    case DType::kUnicode:
+    case DType::kBytes:
+      return 0;
+  }
+  return 0;
 }
 
 }  // namespace dsag::formats

@@ -20,6 +20,10 @@ namespace dsag::formats {
 // The element types we read and write (descr kinds f4 f8 i4 i8 u1 b1 <U |S).
 enum class DType { kFloat32, kFloat64, kInt32, kInt64, kUInt8, kBool, kUnicode, kBytes };
 
+// Bytes per element of a numeric dtype; 0 for kUnicode and kBytes, whose
+// size is the array's own itemsize.
+size_t FixedItemsize(DType dtype);
+
 struct NpyArray {
   DType dtype = DType::kFloat64;
   size_t itemsize = 8;  // Bytes per element (for kUnicode: 4 * characters).

@@ -137,22 +137,9 @@ DtypeInfo DescribeDtype(const NpyArray& a) {
 }
 
 size_t ExpectedItemsize(const NpyArray& a) {
-  switch (a.dtype) {
-    case DType::kFloat32:
-    case DType::kInt32:
-      return 4;
-    case DType::kFloat64:
-    case DType::kInt64:
-      return 8;
-    case DType::kUInt8:
-    case DType::kBool:
-      return 1;
-    case DType::kUnicode:
-      return a.itemsize % 4 == 0 ? a.itemsize : 0;
-    case DType::kBytes:
-      return a.itemsize;
-  }
-  return 0;
+  if (a.dtype == DType::kUnicode) return a.itemsize % 4 == 0 ? a.itemsize : 0;
+  if (a.dtype == DType::kBytes) return a.itemsize;
+  return FixedItemsize(a.dtype);
 }
 
 // NumPy sets both contiguity flags when at most one axis is longer than 1 or
