@@ -11,10 +11,7 @@
 namespace dsag::testing {
 namespace {
 
-std::string Fixture(const std::string& name) {
-  const char* root = std::getenv("DSAG_SOURCE_DIR");
-  return std::string(root ? root : ".") + "/tests/fixtures/" + name;
-}
+std::string Fixture(const std::string& name) { return FixturePath(name); }
 
 nlohmann::json Json(const CommandResult& r) {
   EXPECT_EQ(r.exit_code, 0) << r.err;

@@ -22,17 +22,6 @@ std::string Slurp(const std::string& path) {
 
 }  // namespace
 
-TempDir::TempDir() {
-  std::string pattern = (std::filesystem::temp_directory_path() / "dsag-test-XXXXXX").string();
-  if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-  path_ = pattern;
-}
-
-TempDir::~TempDir() {
-  std::error_code ec;
-  std::filesystem::remove_all(path_, ec);
-}
-
 CommandResult RunDsag(const std::vector<std::string>& args) {
   TempDir capture;
   const std::string out_path = capture.File("stdout"), err_path = capture.File("stderr");

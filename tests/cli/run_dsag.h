@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/test_files.h"
+
 namespace dsag::testing {
 
 struct CommandResult {
@@ -15,16 +17,5 @@ struct CommandResult {
 // Runs `dsag args...` (no shell: arguments are passed as they are).
 CommandResult RunDsag(const std::vector<std::string>& args);
 
-// A fresh empty folder under the system temp dir, removed by the destructor.
-class TempDir {
- public:
-  TempDir();
-  ~TempDir();
-  const std::string& path() const { return path_; }
-  std::string File(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
 
 }  // namespace dsag::testing

@@ -15,40 +15,18 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/test_files.h"
 
 namespace dsag::formats {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path FixtureDir() {
-  if (const char* root = std::getenv("DSAG_SOURCE_DIR")) {
-    return fs::path(root) / "tests" / "fixtures" / "npy";
-  }
-  return fs::path(__FILE__).parent_path().parent_path() / "fixtures" / "npy";
-}
+using dsag::testing::TempDir;
 
-std::string Fixture(const std::string& name) { return (FixtureDir() / name).string(); }
+std::string Fixture(const std::string& name) { return dsag::testing::FixturePath("npy/" + name); }
 
 std::vector<uint8_t> FixtureBytes(const std::string& name) { return ReadFileBytes(Fixture(name)); }
-
-// A fresh folder per test, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("dsag_npy_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string File(const std::string& name) const { return (path_ / name).string(); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 // Builds a .npy file from a header dict text (padded like NumPy) and data bytes.
 std::vector<uint8_t> MakeNpy(const std::string& dict, const std::vector<uint8_t>& data = {},
@@ -488,7 +466,7 @@ TEST(NpyTest, WriteNpyReplacesTheFileAtomically) {
   EXPECT_THROW(WriteNpy(dir.File("missing/a.npy"), NpyArray::FromDouble({1}, {1})),
                core::InputError);
   EXPECT_THROW(ReadNpy(dir.File("absent.npy")), core::InputError);
-  EXPECT_THROW(ReadFileBytes(dir.path().string()), core::InputError);
+  EXPECT_THROW(ReadFileBytes(dir.path()), core::InputError);
 }
 
 TEST(NpyTest, NumpyLoadsOurFiles) {
@@ -506,7 +484,7 @@ TEST(NpyTest, NumpyLoadsOurFiles) {
   const std::string script =
       "import numpy as np, sys, os\n"
       "d = '" +
-      dir.path().string() +
+      dir.path() +
       "'\n"
       "L = lambda n: np.load(os.path.join(d, n), allow_pickle=False)\n"
       "a = L('f4.npy'); assert a.dtype == np.float32\n"

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/test_files.h"
 #include "formats/npy.h"
 #include "formats/zip.h"
 
@@ -20,33 +21,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path FixtureDir() {
-  if (const char* root = std::getenv("DSAG_SOURCE_DIR")) {
-    return fs::path(root) / "tests" / "fixtures" / "npy";
-  }
-  return fs::path(__FILE__).parent_path().parent_path() / "fixtures" / "npy";
-}
+using dsag::testing::TempDir;
 
-std::string Fixture(const std::string& name) { return (FixtureDir() / name).string(); }
+std::string Fixture(const std::string& name) { return dsag::testing::FixturePath("npy/" + name); }
 
 std::vector<uint8_t> FixtureBytes(const std::string& name) { return ReadFileBytes(Fixture(name)); }
-
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("dsag_npz_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string File(const std::string& name) const { return (path_ / name).string(); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 NpzArchive Parse(const std::vector<uint8_t>& bytes) {
   return ParseNpz(bytes.data(), bytes.size(), "test.npz");
@@ -395,7 +374,7 @@ TEST(NpzTest, NumpyLoadsOurArchives) {
   const std::string script =
       "import numpy as np, os, zipfile\n"
       "d = '" +
-      dir.path().string() +
+      dir.path() +
       "'\n"
       "for name, method in [('stored.npz', zipfile.ZIP_STORED),\n"
       "                     ('deflated.npz', zipfile.ZIP_DEFLATED),\n"
