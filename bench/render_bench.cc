@@ -30,7 +30,8 @@ Sequence MakeSequence(const dsag::core::Skeleton& s, int frames) {
     for (int t = 0; t < frames; ++t) {
       for (int j = 0; j < J; ++j) {
         const double phase = 0.15 * t + 0.3 * j + p;
-        Eigen::Vector3d aa(0.3 * std::sin(phase), 0.2 * std::cos(phase), 0.25 * std::sin(2 * phase));
+        Eigen::Vector3d aa(0.3 * std::sin(phase), 0.2 * std::cos(phase),
+                           0.25 * std::sin(2 * phase));
         if (j >= 22) aa = Eigen::Vector3d(0, 0, 0.6 * (1 + std::sin(phase)));
         const auto d = dsag::core::RotationMatrixToSixd(dsag::core::AngleAxisToRotationMatrix(aa));
         for (int k = 0; k < 6; ++k) sixd[(static_cast<size_t>(t) * J + j) * 6 + k] = d[k];

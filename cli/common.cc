@@ -28,8 +28,8 @@ void AddCommonOptions(CLI::App* app, CommonOptions* options) {
 
 Runtime::Runtime(const CommonOptions& options) : impl_(new Impl) {
   threads_ = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
-  impl_->control = std::make_unique<tbb::global_control>(
-      tbb::global_control::max_allowed_parallelism, threads_);
+  impl_->control =
+      std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads_);
   model::SetTorchThreads(threads_);
   // Logs go to stderr: stdout carries only a command's results (JSON, text).
   core::SetupLogging(options.quiet ? -1 : options.verbosity);

@@ -50,7 +50,8 @@ nlohmann::ordered_json HalfVsHalfMmd(const core::Dataset& truth, int64_t frames)
   const auto policy = metrics::LengthPolicy::kResample;
   const auto xa = metrics::MotionArrayFromSequences(a, J, frames, 2, policy, "truth half A");
   const auto xb = metrics::MotionArrayFromSequences(b, J, frames, 2, policy, "truth half B");
-  nlohmann::ordered_json out = {{"sequences_per_side", xa.n}, {"frames", frames},
+  nlohmann::ordered_json out = {{"sequences_per_side", xa.n},
+                                {"frames", frames},
                                 {"length_policy", metrics::LengthPolicyName(policy)}};
   for (auto variant : {metrics::MmdVariant::kDsag, metrics::MmdVariant::kSagcn}) {
     metrics::MmdOptions o;
@@ -77,12 +78,14 @@ std::vector<std::string> RenderExamples(const formats::DatasetReader& reader, co
     if (meta.label >= classes || done[meta.label]) continue;
     done[meta.label] = true;
     const core::Sequence q = reader.ReadSequence(i);
-    render::SequenceRenderer r(reader.skeleton(), q, {}, reader.class_names()[q.label] + "  " + q.name);
+    render::SequenceRenderer r(reader.skeleton(), q, {},
+                               reader.class_names()[q.label] + "  " + q.name);
     written.push_back((dir / (q.name + ".png")).string());
     render::WriteImage(written.back(), r.ContactSheet(8, 4));
   }
   const core::Sequence q = reader.ReadSequence(video < 0 ? 0 : video);
-  render::SequenceRenderer r(reader.skeleton(), q, {}, reader.class_names()[q.label] + "  " + q.name);
+  render::SequenceRenderer r(reader.skeleton(), q, {},
+                             reader.class_names()[q.label] + "  " + q.name);
   written.push_back((dir / (q.name + ".mp4")).string());
   render::WriteVideo(written.back(), {&r}, q.fps);
   return written;
@@ -121,9 +124,9 @@ int RunDemo(int argc, char** argv) {
     const auto s = prep::WriteSynthCorpus(synth, prep::ParseSynthFormat(format),
                                           (dir / "corpus").string(), /*force=*/true,
                                           core::MakeProvenance("synth", CommandLine(argc, argv)));
-    report["synth"] = {{"sequences", s.sequences}, {"frames", s.frames},
+    report["synth"] = {{"sequences", s.sequences},   {"frames", s.frames},
                        {"detections", s.detections}, {"files", s.files},
-                       {"bytes", s.bytes}, {"seconds", Since(t)}};
+                       {"bytes", s.bytes},           {"seconds", Since(t)}};
 
     const std::string truth = (dir / "corpus" / "truth.h5").string();
     spdlog::info("[2/5] validate {}", truth);
@@ -142,14 +145,16 @@ int RunDemo(int argc, char** argv) {
 
     t = Clock::now();
     spdlog::info("[5/5] render");
-    report["render"] = {{"files", RenderExamples(reader, dir / "render", 4)}, {"seconds", Since(t)}};
+    report["render"] = {{"files", RenderExamples(reader, dir / "render", 4)},
+                        {"seconds", Since(t)}};
 
     report["seconds"] = Since(start);
     const std::string text = report.dump(2) + "\n";
     formats::WriteFileAtomic((dir / "report.json").string(),
                              reinterpret_cast<const uint8_t*>(text.data()), text.size());
     std::cout << text;
-    spdlog::info("demo finished in {:.1f} s; report: {}", Since(start), (dir / "report.json").string());
+    spdlog::info("demo finished in {:.1f} s; report: {}", Since(start),
+                 (dir / "report.json").string());
     return kExitOk;
   });
 }

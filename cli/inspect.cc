@@ -22,8 +22,10 @@ nlohmann::ordered_json ToJson(const formats::DatasetSummary& s) {
   j["total_frames"] = s.total_frames;
   j["max_actors"] = s.max_actors;
   j["has_rotations"] = s.has_rotations;
-  j["lengths"] = {{"min", s.lengths.min}, {"median", s.lengths.median},
-                  {"mean", s.lengths.mean}, {"max", s.lengths.max}};
+  j["lengths"] = {{"min", s.lengths.min},
+                  {"median", s.lengths.median},
+                  {"mean", s.lengths.mean},
+                  {"max", s.lengths.max}};
   for (const auto& [fps, n] : s.fps) j["fps"][std::to_string(fps)] = n;
   for (const auto& [p, n] : s.actors) j["actors"][std::to_string(p)] = n;
   j["classes"] = nlohmann::ordered_json::array();

@@ -21,7 +21,8 @@ const std::vector<Command>& Commands() {
       {"validate", &dsag::cli::RunValidate, "full integrity check of a dataset file"},
       {"render", &dsag::cli::RunRender, "sequences as MP4 videos or contact-sheet PNGs"},
       {"synth", &dsag::cli::RunSynth, "synthetic NTU-style corpus in ExPose/VIBE layouts + truth"},
-      {"refine", &dsag::cli::RunRefine, "re-refine a dataset (temporal smoothness, single-axis fingers)"},
+      {"refine", &dsag::cli::RunRefine,
+       "re-refine a dataset (temporal smoothness, single-axis fingers)"},
       {"metrics", &dsag::cli::RunMetrics, "mmd | fid | diversity on plain arrays"},
       {"demo", &dsag::cli::RunDemo, "the whole chain on a built-in synthetic corpus"},
   };

@@ -3,8 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
-#include <optional>
 #include <opencv2/core.hpp>
+#include <optional>
 
 #include "cli/commands.h"
 #include "cli/common.h"
@@ -28,7 +28,8 @@ int64_t Select(const formats::DatasetReader& r, int64_t index, const std::string
 }
 
 // First sequence of `other` whose class has the same name as `label` in `ref`.
-int64_t SameClass(const formats::DatasetReader& ref, int label, const formats::DatasetReader& other) {
+int64_t SameClass(const formats::DatasetReader& ref, int label,
+                  const formats::DatasetReader& other) {
   const std::string& cls = ref.class_names().at(label);
   for (int64_t i = 0; i < other.num_sequences(); ++i) {
     const int l = other.metadata()[i].label;
@@ -74,8 +75,8 @@ int RunRender(int argc, char** argv) {
     Runtime runtime(common);
     if (std::sscanf(size.c_str(), "%dx%d", &options.width, &options.height) != 2)
       throw core::UsageError("--size must look like 640x480, found '" + size + "'");
-    options.camera.projection = ortho ? render::Projection::kOrthographic
-                                      : render::Projection::kPerspective;
+    options.camera.projection =
+        ortho ? render::Projection::kOrthographic : render::Projection::kPerspective;
     options.finger_insets = !no_insets;
     options.grid = !no_grid;
     const formats::DatasetReader reader(in);
@@ -88,7 +89,8 @@ int RunRender(int argc, char** argv) {
     }
     std::vector<render::SequenceRenderer> renderers;
     renderers.emplace_back(reader.skeleton(), q, options, Title(reader, q));
-    if (other) renderers.emplace_back(other->skeleton(), others[0], options, Title(*other, others[0]));
+    if (other)
+      renderers.emplace_back(other->skeleton(), others[0], options, Title(*other, others[0]));
     const bool video = out.size() > 4 && out.substr(out.size() - 4) == ".mp4";
     if (video) {
       std::vector<const render::SequenceRenderer*> parts;
@@ -98,8 +100,9 @@ int RunRender(int argc, char** argv) {
       std::vector<cv::Mat> sheets;
       for (const auto& r : renderers) sheets.push_back(r.ContactSheet(sheet, columns));
       if (sheets.size() == 2 && sheets[0].rows != sheets[1].rows)
-        throw core::UsageError("--compare: sequences give sheets of different heights; use --sheet "
-                               "so both have the same number of rows");
+        throw core::UsageError(
+            "--compare: sequences give sheets of different heights; use --sheet "
+            "so both have the same number of rows");
       render::WriteImage(out, render::SideBySide(sheets));
     }
     spdlog::info("wrote {}", out);

@@ -23,7 +23,8 @@ int RunValidate(int argc, char** argv) {
       const auto report = formats::ValidateDataset(path);
       all_ok = all_ok && report.ok;
       if (json)
-        PrintJson(nlohmann::ordered_json{{"file", path}, {"ok", report.ok}, {"problems", report.problems}});
+        PrintJson(nlohmann::ordered_json{
+            {"file", path}, {"ok", report.ok}, {"problems", report.problems}});
       else
         (report.ok ? std::cout : std::cerr) << report.Summary() << "\n";
     }

@@ -2,11 +2,11 @@
 #include <H5public.h>
 #include <ceres/version.h>
 #include <fmt/core.h>
-#include <opencv2/core/version.hpp>
 #include <spdlog/version.h>
 #include <tbb/version.h>
 #include <yaml-cpp/yaml.h>
 #include <zlib.h>
+#include <opencv2/core/version.hpp>
 
 #include <Eigen/Core>
 #include <iostream>
@@ -27,12 +27,12 @@ nlohmann::ordered_json VersionInfo(int threads) {
       {"hdf5", fmt::format("{}.{}.{}", h5_major, h5_minor, h5_release)},
       {"libtorch", model::TorchVersion()},
       {"opencv", CV_VERSION},
-      {"eigen", fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
-                            EIGEN_MINOR_VERSION)},
+      {"eigen",
+       fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
       {"tbb", TBB_runtime_version()},
       {"spdlog", fmt::format("{}.{}.{}", SPDLOG_VER_MAJOR, SPDLOG_VER_MINOR, SPDLOG_VER_PATCH)},
-      {"fmt", fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100,
-                          FMT_VERSION % 100)},
+      {"fmt",
+       fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100, FMT_VERSION % 100)},
       {"zlib", zlibVersion()},
       {"threads", threads},
       {"torch_threads", model::TorchThreads()},

@@ -24,7 +24,8 @@ std::string CheckFloats(const std::vector<float>& v, size_t expected, const std:
     return where + ": expected " + std::to_string(expected) + " values, found " +
            std::to_string(v.size());
   for (size_t i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i])) return where + ": non-finite value at flat index " + std::to_string(i);
+    if (!std::isfinite(v[i]))
+      return where + ": non-finite value at flat index " + std::to_string(i);
   return "";
 }
 
@@ -48,7 +49,9 @@ std::string CheckDataset(const Dataset& d) {
       const auto& a = s.actors[p];
       const std::string aw = where + " actor " + std::to_string(p);
       std::string e;
-      if (!a.rotations_6d.empty() && !(e = CheckFloats(a.rotations_6d, T * J * 6, aw + " rotations_6d")).empty()) return e;
+      if (!a.rotations_6d.empty() &&
+          !(e = CheckFloats(a.rotations_6d, T * J * 6, aw + " rotations_6d")).empty())
+        return e;
       if (!(e = CheckFloats(a.root, T * 3, aw + " root")).empty()) return e;
       if (!(e = CheckFloats(a.joints, T * J * 3, aw + " joints")).empty()) return e;
       if (!(e = CheckFloats(a.rest_offsets, J * 3, aw + " rest_offsets")).empty()) return e;

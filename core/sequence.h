@@ -27,9 +27,9 @@ struct Sequence {
   int num_frames = 0;
   double fps = 30.0;
   int setup = -1, camera = -1, performer = -1, replication = -1;  // -1: unknown.
-  std::vector<ActorMotion> actors;                 // 1..P actors.
-  std::map<std::string, uint8_t> splits;           // Split name -> 0 train, 1 test.
-  std::map<std::string, double> columns;           // "refine_*" / "filter_*" measurements.
+  std::vector<ActorMotion> actors;                                // 1..P actors.
+  std::map<std::string, uint8_t> splits;                          // Split name -> 0 train, 1 test.
+  std::map<std::string, double> columns;  // "refine_*" / "filter_*" measurements.
 };
 
 // An input that prep (or any batch command) left out, and why.

@@ -8,13 +8,12 @@ namespace dsag::core {
 namespace {
 
 const std::vector<std::string> kBodyNames = {
-    "pelvis",         "left_hip",       "right_hip",      "spine1",      "left_knee",
-    "right_knee",     "spine2",         "left_ankle",     "right_ankle", "spine3",
-    "left_foot",      "right_foot",     "neck",           "left_collar", "right_collar",
-    "head",           "left_shoulder",  "right_shoulder", "left_elbow",  "right_elbow",
-    "left_wrist",     "right_wrist"};
+    "pelvis",     "left_hip",    "right_hip",    "spine1",     "left_knee",     "right_knee",
+    "spine2",     "left_ankle",  "right_ankle",  "spine3",     "left_foot",     "right_foot",
+    "neck",       "left_collar", "right_collar", "head",       "left_shoulder", "right_shoulder",
+    "left_elbow", "right_elbow", "left_wrist",   "right_wrist"};
 
-const std::vector<int> kBodyParents = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7,
+const std::vector<int> kBodyParents = {-1, 0, 0, 0, 1,  2,  3,  4,  5,  6,  7,
                                        8,  9, 9, 9, 12, 13, 14, 16, 17, 18, 19};
 
 // Finger order inside one hand (SMPL-X / SMPL-H): index, middle, pinky, ring, thumb.
@@ -60,10 +59,14 @@ std::string Skeleton::Id() const {
 
 std::string_view TopologyName(Topology topology) {
   switch (topology) {
-    case Topology::kSmplh52: return "smplh52";
-    case Topology::kSmplx55: return "smplx55";
-    case Topology::kSmpl24: return "smpl24";
-    case Topology::kNtu25: return "ntu25";
+    case Topology::kSmplh52:
+      return "smplh52";
+    case Topology::kSmplx55:
+      return "smplx55";
+    case Topology::kSmpl24:
+      return "smpl24";
+    case Topology::kNtu25:
+      return "ntu25";
   }
   return "unknown";
 }
@@ -117,15 +120,14 @@ Skeleton MakeSkeleton(Topology topology, Compat compat) {
       break;
     }
     case Topology::kNtu25: {
-      s.names = {"spine_base",     "spine_mid",   "neck",       "head",        "left_shoulder",
-                 "left_elbow",     "left_wrist",  "left_hand",  "right_shoulder", "right_elbow",
-                 "right_wrist",    "right_hand",  "left_hip",   "left_knee",   "left_ankle",
-                 "left_foot",      "right_hip",   "right_knee", "right_ankle", "right_foot",
-                 "spine_shoulder", "left_hand_tip", "left_thumb", "right_hand_tip",
-                 "right_thumb"};
+      s.names = {"spine_base",     "spine_mid",     "neck",       "head",           "left_shoulder",
+                 "left_elbow",     "left_wrist",    "left_hand",  "right_shoulder", "right_elbow",
+                 "right_wrist",    "right_hand",    "left_hip",   "left_knee",      "left_ankle",
+                 "left_foot",      "right_hip",     "right_knee", "right_ankle",    "right_foot",
+                 "spine_shoulder", "left_hand_tip", "left_thumb", "right_hand_tip", "right_thumb"};
       // Kinect v2 bone list, rooted at SpineBase.
-      s.parents = {-1, 0, 20, 2, 20, 4, 5, 6, 20, 8, 9, 10, 0,
-                   12, 13, 14, 0, 16, 17, 18, 1, 7, 7, 11, 11};
+      s.parents = {-1, 0,  20, 2, 20, 4,  5,  6, 20, 8, 9,  10, 0,
+                   12, 13, 14, 0, 16, 17, 18, 1, 7,  7, 11, 11};
       s.body_joints = Range(0, 21);
       s.hand_joints = {21, 22, 23, 24};
       s.left_wrist = 6;

@@ -18,9 +18,9 @@ struct Skeleton {
   Topology topology = Topology::kSmplh52;
   Compat compat = Compat::kStandard;
   std::vector<std::string> names;
-  std::vector<int> parents;       // -1 for the root.
-  std::vector<int> body_joints;   // Indices of the body joints (no fingers).
-  std::vector<int> hand_joints;   // Finger joints, left hand then right hand.
+  std::vector<int> parents;      // -1 for the root.
+  std::vector<int> body_joints;  // Indices of the body joints (no fingers).
+  std::vector<int> hand_joints;  // Finger joints, left hand then right hand.
   int left_wrist = -1;
   int right_wrist = -1;
 

@@ -132,9 +132,10 @@ void ConfigBinder::LoadString(const std::string& yaml_text, const std::string& s
         Assign(entries_[found->second].target, it->second, source, key);
         continue;
       }
-      const bool is_section = it->second.IsMap() &&
-          std::any_of(entries_.begin(), entries_.end(),
-                      [&](const Entry& e) { return e.key.rfind(key + ".", 0) == 0; });
+      const bool is_section =
+          it->second.IsMap() && std::any_of(entries_.begin(), entries_.end(), [&](const Entry& e) {
+            return e.key.rfind(key + ".", 0) == 0;
+          });
       if (is_section) {
         stack.push_back({key, it->second});
         continue;

@@ -60,7 +60,8 @@ std::string FormatSummary(const DatasetSummary& s) {
   o << s.path << "\n";
   o << "  source       " << s.provenance.source << " (dsag " << s.provenance.dsag_version << ", "
     << s.provenance.git_sha << ", created " << s.provenance.created_utc << ")\n";
-  if (!s.provenance.command_line.empty()) o << "  command      " << s.provenance.command_line << "\n";
+  if (!s.provenance.command_line.empty())
+    o << "  command      " << s.provenance.command_line << "\n";
   o << "  skeleton     " << s.skeleton << " (" << s.num_joints << " joints)\n";
   o << "  sequences    " << s.num_sequences << ", frames " << s.total_frames << ", actor slots "
     << s.max_actors << (s.has_rotations ? ", with rotations" : ", joints only") << "\n";

@@ -3,8 +3,8 @@
 // from the metadata alone (no per-frame data is read).
 #pragma once
 
-#include <cstdint>
 #include <array>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -28,15 +28,15 @@ struct DatasetSummary {
   int max_actors = 0;
   bool has_rotations = false;
   core::Provenance provenance;
-  LengthStats lengths;                               // num_frames over sequences.
-  std::map<double, int64_t> fps;                     // Frame rate -> sequences.
-  std::map<int, int64_t> actors;                     // Actor count -> sequences.
+  LengthStats lengths;            // num_frames over sequences.
+  std::map<double, int64_t> fps;  // Frame rate -> sequences.
+  std::map<int, int64_t> actors;  // Actor count -> sequences.
   std::vector<std::string> class_names;
   std::vector<int> class_source_ids;
-  std::vector<int64_t> per_class;                    // Sequences per class.
+  std::vector<int64_t> per_class;  // Sequences per class.
   // Split name -> per class [train, test] counts.
   std::map<std::string, std::vector<std::array<int64_t, 2>>> splits;
-  std::vector<std::string> columns;                  // refine_* / filter_* column names.
+  std::vector<std::string> columns;  // refine_* / filter_* column names.
   std::map<std::string, int64_t> rejects_by_reason;
   int64_t num_rejects = 0;
 };

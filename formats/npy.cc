@@ -37,7 +37,9 @@ constexpr int kMaxLiteralDepth = 32;
 constexpr char kArraySource[] = "npy array";
 
 // Renders bytes for an error message: printable ASCII kept, the rest escaped.
-std::string Quote(std::string_view s, size_t max_len = 80) { return core::QuoteForError(s, max_len); }
+std::string Quote(std::string_view s, size_t max_len = 80) {
+  return core::QuoteForError(s, max_len);
+}
 
 // --- A Python literal subset: what ast.literal_eval accepts in NumPy headers ---
 
@@ -357,7 +359,6 @@ std::string DescrOf(DType dtype, size_t itemsize) {
   }
   throw std::invalid_argument("unknown DType");
 }
-
 
 // Element count of a shape; false on a negative dimension or overflow.
 bool ShapeProduct(const std::vector<int64_t>& shape, uint64_t* count) {

@@ -36,7 +36,9 @@ namespace {
 using core::InputError;
 
 // Renders bytes for an error message: printable ASCII kept, the rest escaped.
-std::string Quote(std::string_view s, size_t max_len = 60) { return core::QuoteForError(s, max_len); }
+std::string Quote(std::string_view s, size_t max_len = 60) {
+  return core::QuoteForError(s, max_len);
+}
 
 std::string DescrName(DType dtype, size_t itemsize) {
   switch (dtype) {

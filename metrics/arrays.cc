@@ -239,7 +239,8 @@ MotionArray MotionArrayFromSequences(const std::vector<core::Sequence>& sequence
                                      int64_t frames, int actors, LengthPolicy policy,
                                      const std::string& source) {
   if (frames < 1 || num_joints < 1 || (actors != 1 && actors != 2))
-    throw core::UsageError("MotionArrayFromSequences: need frames >= 1, joints >= 1, actors 1 or 2");
+    throw core::UsageError(
+        "MotionArrayFromSequences: need frames >= 1, joints >= 1, actors 1 or 2");
   MotionArray m;
   m.source = source;
   m.n = static_cast<int64_t>(sequences.size());

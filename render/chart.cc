@@ -13,8 +13,8 @@ namespace {
 
 const cv::Scalar kBg(255, 255, 255), kAxis(60, 60, 60), kGrid(225, 225, 225), kBar(180, 119, 31);
 // Tableau-like palette (BGR) for series.
-const cv::Scalar kPalette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
-                               {189, 103, 148}, {75, 86, 140}, {194, 119, 227}, {127, 127, 127}};
+const cv::Scalar kPalette[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
+                               {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127}};
 
 std::string FormatTick(double v) {
   char buf[32];
@@ -57,8 +57,7 @@ void DrawAxes(cv::Mat* img, const Frame& f, const ChartOptions& o) {
     PutText(img, s, {f.plot.x - TextWidth(s) - 6, y + 4});
   }
   cv::rectangle(*img, f.plot, kAxis, 1);
-  if (!o.title.empty())
-    PutText(img, o.title, {(o.width - TextWidth(o.title, 0.6)) / 2, 24}, 0.6);
+  if (!o.title.empty()) PutText(img, o.title, {(o.width - TextWidth(o.title, 0.6)) / 2, 24}, 0.6);
   if (!o.y_label.empty()) PutText(img, o.y_label, {8, f.plot.y - 10});
   if (!o.x_label.empty())
     PutText(img, o.x_label, {f.plot.x + (f.plot.width - TextWidth(o.x_label)) / 2, o.height - 8});
@@ -97,8 +96,12 @@ cv::Mat BarChart(const std::vector<std::string>& labels, const std::vector<doubl
   for (const auto& l : labels) longest = std::max(longest, l.size());
   const bool rotate = labels.size() > 12 || longest * labels.size() * 7 > size_t(o.width) * 0.8;
   const int bottom = rotate ? std::min(o.height / 3, 12 + 6 * static_cast<int>(longest)) : 40;
-  Frame f{cv::Rect(70, 40, o.width - 90, o.height - 40 - bottom - 10), -0.5,
-          std::max<double>(0.5, labels.size() - 0.5), 0, 1, false};
+  Frame f{cv::Rect(70, 40, o.width - 90, o.height - 40 - bottom - 10),
+          -0.5,
+          std::max<double>(0.5, labels.size() - 0.5),
+          0,
+          1,
+          false};
   double lo = 0, hi = 0;
   for (double v : values)
     if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);

@@ -22,8 +22,8 @@ using Eigen::Vector3d;
 // BGR colours. Left chain blue, right chain red, spine green, fingers each
 // their own hue so a swapped or twisted finger stands out.
 const cv::Scalar kLeft(200, 110, 30), kRight(40, 40, 220), kSpine(60, 150, 60);
-const cv::Scalar kThumb(0, 190, 255), kIndex(220, 0, 220), kMiddle(200, 200, 0),
-    kRing(0, 200, 0), kPinky(130, 0, 255);
+const cv::Scalar kThumb(0, 190, 255), kIndex(220, 0, 220), kMiddle(200, 200, 0), kRing(0, 200, 0),
+    kPinky(130, 0, 255);
 const cv::Scalar kBackground(250, 250, 250), kGridColor(215, 215, 215), kText(40, 40, 40),
     kTrajectory(150, 150, 150);
 
@@ -200,9 +200,10 @@ void SequenceRenderer::DrawActor(int actor, int t, cv::Mat* image) const {
   const bool is_finger_joint_thin = skeleton_.hand_joints.size() >= 10;
   for (int j : order) {
     const bool finger = is_finger_joint_thin &&
-        std::find(skeleton_.hand_joints.begin(), skeleton_.hand_joints.end(), j) !=
-            skeleton_.hand_joints.end();
-    const int thickness = finger ? std::max(1, options_.bone_thickness / 2) : options_.bone_thickness;
+                        std::find(skeleton_.hand_joints.begin(), skeleton_.hand_joints.end(), j) !=
+                            skeleton_.hand_joints.end();
+    const int thickness =
+        finger ? std::max(1, options_.bone_thickness / 2) : options_.bone_thickness;
     cv::line(*image, ToPoint(px[j]), ToPoint(px[skeleton_.parents[j]]),
              Tint(bone_colors_[j], actor), thickness, line);
   }
@@ -304,9 +305,10 @@ cv::Mat SequenceRenderer::ContactSheet(int count, int columns, int tile_width) c
   cv::Mat sheet(rows * tile_height, columns * tile_width, CV_8UC3, kBackground);
   cv::Mat frame, tile;
   for (int i = 0; i < count; ++i) {
-    const int t = count == 1 ? 0
-                             : static_cast<int>(std::lround(static_cast<double>(i) *
-                                                            (sequence_.num_frames - 1) / (count - 1)));
+    const int t = count == 1
+                      ? 0
+                      : static_cast<int>(std::lround(static_cast<double>(i) *
+                                                     (sequence_.num_frames - 1) / (count - 1)));
     RenderFrame(t, &frame);
     cv::resize(frame, tile, cv::Size(tile_width, tile_height), 0, 0, cv::INTER_AREA);
     const cv::Rect where((i % columns) * tile_width, (i / columns) * tile_height, tile_width,

@@ -57,8 +57,8 @@ class SequenceRenderer {
   RenderOptions options_;
   std::string title_;
   Camera camera_;
-  double ground_ = 0;  // Height of the ground plane along the up axis.
-  std::vector<cv::Scalar> bone_colors_;  // Per child joint.
+  double ground_ = 0;                        // Height of the ground plane along the up axis.
+  std::vector<cv::Scalar> bone_colors_;      // Per child joint.
   std::vector<int> left_hand_, right_hand_;  // Wrist first, then finger joints.
 };
 

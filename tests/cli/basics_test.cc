@@ -23,7 +23,8 @@ TEST(CliTest, UnknownCommandFailsNamingIt) {
 TEST(CliTest, HelpListsEveryCommand) {
   const auto r = RunDsag({"--help"});
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* c : {"version", "synth", "refine", "inspect", "validate", "render", "metrics", "demo"})
+  for (const char* c :
+       {"version", "synth", "refine", "inspect", "validate", "render", "metrics", "demo"})
     EXPECT_NE(r.out.find(c), std::string::npos) << c;
 }
 
@@ -31,8 +32,8 @@ TEST(CliTest, VersionJsonNamesEveryLibraryAndThreads) {
   const auto r = RunDsag({"version", "--json", "--threads", "2"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"dsag", "git_sha", "ceres", "hdf5", "libtorch", "opencv", "eigen", "tbb",
-                          "zlib", "device"})
+  for (const char* key :
+       {"dsag", "git_sha", "ceres", "hdf5", "libtorch", "opencv", "eigen", "tbb", "zlib", "device"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["threads"], 2);
   EXPECT_EQ(j["torch_threads"], 2);

@@ -94,11 +94,15 @@ TEST_F(DatasetCommandsTest, RenderComparesTwoFilesInOneVideo) {
 }
 
 TEST_F(DatasetCommandsTest, RenderRejectsBadSelections) {
-  EXPECT_EQ(RunDsag({"render", "--in", path_, "--index", "99", "--out", dir_.File("x.png")}).exit_code, 1);
+  EXPECT_EQ(
+      RunDsag({"render", "--in", path_, "--index", "99", "--out", dir_.File("x.png")}).exit_code,
+      1);
   const auto r = RunDsag({"render", "--in", path_, "--name", "S999", "--out", dir_.File("x.png")});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no sequence named S999"), std::string::npos) << r.err;
-  EXPECT_EQ(RunDsag({"render", "--in", path_, "--size", "big", "--out", dir_.File("x.png")}).exit_code, 1);
+  EXPECT_EQ(
+      RunDsag({"render", "--in", path_, "--size", "big", "--out", dir_.File("x.png")}).exit_code,
+      1);
 }
 
 TEST_F(DatasetCommandsTest, RefineWritesAValidDatasetWithItsSummaryColumns) {
@@ -116,7 +120,9 @@ TEST_F(DatasetCommandsTest, RefineWritesAValidDatasetWithItsSummaryColumns) {
 }
 
 TEST_F(DatasetCommandsTest, RefineRejectsAnUnknownMethodAndConfigKey) {
-  EXPECT_EQ(RunDsag({"refine", "--in", path_, "--out", dir_.File("x.h5"), "--method", "magic"}).exit_code, 1);
+  EXPECT_EQ(
+      RunDsag({"refine", "--in", path_, "--out", dir_.File("x.h5"), "--method", "magic"}).exit_code,
+      1);
   const std::string config = dir_.File("bad.yaml");
   std::ofstream(config) << "solver:\n  max_iteratons: 3\n";
   const auto r = RunDsag({"refine", "--in", path_, "--out", dir_.File("x.h5"), "--config", config});

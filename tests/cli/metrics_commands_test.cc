@@ -35,10 +35,10 @@ TEST(MetricsCommandsTest, MmdGrowsWithAShiftAndIsThreadIndependent) {
   for (auto& x : v) x += 0.05;
   formats::WriteNpy(dir.File("shifted.npy"), formats::NpyArray::FromDouble(a.shape, v));
   const std::string real = Fixture("a2m/a2m_humanact12_generated_joints.npy");
-  const auto one = RunDsag({"metrics", "mmd", "--real", real, "--generated", dir.File("shifted.npy"),
-                            "--json", "--threads", "1"});
-  const auto two = RunDsag({"metrics", "mmd", "--real", real, "--generated", dir.File("shifted.npy"),
-                            "--json", "--threads", "2"});
+  const auto one = RunDsag({"metrics", "mmd", "--real", real, "--generated",
+                            dir.File("shifted.npy"), "--json", "--threads", "1"});
+  const auto two = RunDsag({"metrics", "mmd", "--real", real, "--generated",
+                            dir.File("shifted.npy"), "--json", "--threads", "2"});
   const auto j = Json(one);
   EXPECT_GT(j["mmd_a"].get<double>(), 1e-6);
   EXPECT_GT(j["mmd_s"].get<double>(), 1e-6);
@@ -54,9 +54,9 @@ TEST(MetricsCommandsTest, FidFromSavedStatsEqualsFidFromFeatures) {
   for (size_t i = 0; i < gen.size(); ++i) gen[i] = n(rng) + (i % 4 == 0 ? 1.0 : 0.0);
   formats::WriteNpy(dir.File("real.npy"), formats::NpyArray::FromDouble({200, 4}, real));
   formats::WriteNpy(dir.File("gen.npy"), formats::NpyArray::FromDouble({200, 4}, gen));
-  const auto direct = Json(RunDsag({"metrics", "fid", "--real", dir.File("real.npy"), "--generated",
-                                    dir.File("gen.npy"), "--save-stats", dir.File("stats.npz"),
-                                    "--json"}));
+  const auto direct =
+      Json(RunDsag({"metrics", "fid", "--real", dir.File("real.npy"), "--generated",
+                    dir.File("gen.npy"), "--save-stats", dir.File("stats.npz"), "--json"}));
   const auto saved = Json(RunDsag({"metrics", "fid", "--real", dir.File("stats.npz"), "--generated",
                                    dir.File("gen.npy"), "--json"}));
   EXPECT_NEAR(direct["fid"].get<double>(), saved["fid"].get<double>(), 1e-9);
@@ -77,8 +77,9 @@ TEST(MetricsCommandsTest, DiversityIsReproducibleForASeed) {
   }
   formats::WriteNpy(dir.File("f.npy"), formats::NpyArray::FromDouble({60, 3}, f));
   formats::WriteNpy(dir.File("y.npy"), formats::NpyArray::FromInt64({60}, labels));
-  const std::vector<std::string> args = {"metrics", "diversity", "--features", dir.File("f.npy"),
-                                         "--labels", dir.File("y.npy"), "--seed", "3", "--json"};
+  const std::vector<std::string> args = {"metrics",         "diversity", "--features",
+                                         dir.File("f.npy"), "--labels",  dir.File("y.npy"),
+                                         "--seed",          "3",         "--json"};
   const auto a = RunDsag(args), b = RunDsag(args);
   const auto j = Json(a);
   EXPECT_EQ(a.out, b.out);

@@ -17,5 +17,4 @@ struct CommandResult {
 // Runs `dsag args...` (no shell: arguments are passed as they are).
 CommandResult RunDsag(const std::vector<std::string>& args);
 
-
 }  // namespace dsag::testing

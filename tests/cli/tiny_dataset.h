@@ -27,7 +27,8 @@ inline core::Dataset TinyDataset(int per_class = 2, int frames = 24) {
     for (int k = 0; k < per_class; ++k) {
       core::Sequence q;
       char name[64];
-      std::snprintf(name, sizeof(name), "S%03dC001P%03dR001A%03d", 1 + k, 1 + k, d.class_source_ids[c]);
+      std::snprintf(name, sizeof(name), "S%03dC001P%03dR001A%03d", 1 + k, 1 + k,
+                    d.class_source_ids[c]);
       q.name = name;
       q.label = c;
       q.num_frames = frames + k;

@@ -148,7 +148,7 @@ TEST(SkeletonTest, CheckSkeletonFindsBrokenTrees) {
   bad.parents[4] = 7;  // 4 -> 7 -> 4: a cycle not reaching the root.
   EXPECT_NE(CheckSkeleton(bad).find("cycle"), std::string::npos);
   bad = s;
-  bad.parents[4] = 9;    // The walk from 4 reaches 9 ...
+  bad.parents[4] = 9;   // The walk from 4 reaches 9 ...
   bad.parents[9] = -1;  // ... whose parent is out of range: found before any walk.
   EXPECT_NE(CheckSkeleton(bad).find("parent of joint 9 is out of range"), std::string::npos);
   bad = s;

@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "core/error.h"
-#include "tests/support/test_files.h"
 #include "formats/npy.h"
 #include "formats/zip.h"
+#include "tests/support/test_files.h"
 
 namespace dsag::formats {
 namespace {

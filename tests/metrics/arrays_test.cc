@@ -308,8 +308,8 @@ TEST(SequencesToArrayTest, PadsWithTheLastFrameAndDuplicatesSingleActors) {
 }
 
 TEST(SequencesToArrayTest, ResamplesLinearlyToTheProtocolLength) {
-  const auto m = MotionArrayFromSequences({Ramp("a", 3, 1, 1)}, 1, 5, 1, LengthPolicy::kResample,
-                                          "test");
+  const auto m =
+      MotionArrayFromSequences({Ramp("a", 3, 1, 1)}, 1, 5, 1, LengthPolicy::kResample, "test");
   ASSERT_EQ(m.dim, 3);
   // A ramp 0,1,2 resampled to 5 frames stays a ramp from ~0 to ~2.
   for (int t = 1; t < 5; ++t) EXPECT_GE(m.values[t * 3], m.values[(t - 1) * 3]);

@@ -24,8 +24,7 @@ inline std::string FixturePath(const std::string& relative) {
 class TempDir {
  public:
   TempDir() {
-    std::string pattern =
-        (std::filesystem::temp_directory_path() / "dsag-test-XXXXXX").string();
+    std::string pattern = (std::filesystem::temp_directory_path() / "dsag-test-XXXXXX").string();
     if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
     path_ = pattern;
   }
