@@ -9,6 +9,7 @@
 //   5 contact sheets and a video of a few sequences          render/
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -53,7 +54,13 @@ nlohmann::ordered_json HalfVsHalfMmd(const core::Dataset& truth, int64_t frames)
   nlohmann::ordered_json out = {{"sequences_per_side", xa.n},
                                 {"frames", frames},
                                 {"length_policy", metrics::LengthPolicyName(policy)}};
+  // sagcn's unbiased estimate needs two sequences of every class per side.
+  std::vector<int> per_class(truth.class_names.size(), 0);
+  for (int64_t l : lb) ++per_class[l];
+  const bool sagcn_ok = *std::min_element(per_class.begin(), per_class.end()) >= 2;
+  if (!sagcn_ok) out["sagcn"] = "skipped: needs --per-class 4 or more";
   for (auto variant : {metrics::MmdVariant::kDsag, metrics::MmdVariant::kSagcn}) {
+    if (variant == metrics::MmdVariant::kSagcn && !sagcn_ok) continue;
     metrics::MmdOptions o;
     o.variant = variant;
     const bool labelled = variant == metrics::MmdVariant::kSagcn;

@@ -1,0 +1,35 @@
+// dsag demo, the README's main job, on a tiny corpus.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tests/cli/run_dsag.h"
+
+namespace dsag::testing {
+namespace {
+
+TEST(DemoTest, RunsTheChainAndWritesItsReport) {
+  TempDir dir;
+  const std::string out = dir.File("demo");
+  const auto r = RunDsag({"demo", "--out", out, "--classes", "2", "--per-class", "2", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(out + "/report.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_TRUE(j["validate"]["ok"].get<bool>());
+  EXPECT_EQ(j["synth"]["sequences"], 4);
+  EXPECT_EQ(j["mmd_half_vs_half"]["sequences_per_side"], 2);
+  EXPECT_GE(j["mmd_half_vs_half"]["dsag"]["mmd_a"].get<double>(), 0.0);
+  for (const auto& f : j["render"]["files"])
+    EXPECT_GT(std::filesystem::file_size(f.get<std::string>()), 1000u) << f;
+  // A folder that holds something else is refused.
+  std::filesystem::create_directories(dir.File("other"));
+  std::ofstream(dir.File("other/x")) << "x";
+  EXPECT_EQ(
+      RunDsag({"demo", "--out", dir.File("other"), "--classes", "2", "--per-class", "2"}).exit_code,
+      1);
+}
+
+}  // namespace
+}  // namespace dsag::testing
