@@ -1782,4 +1782,37 @@ UnpickledValue ReadJoblib(const std::string& path, const PickleReadOptions& opti
   return ParseJoblib(bytes.data(), bytes.size(), path, options);
 }
 
+PickleValue ToPickleValue(const UnpickledValue& v) {
+  using Kind = UnpickledValue::Kind;
+  switch (v.kind()) {
+    case Kind::kNone:
+      return PickleValue::None();
+    case Kind::kBool:
+      return PickleValue::Bool(v.bool_value());
+    case Kind::kInt:
+      return PickleValue::Int(v.int_value());
+    case Kind::kFloat:
+      return PickleValue::Float(v.float_value());
+    case Kind::kString:
+      return PickleValue::String(v.string_value());
+    case Kind::kList:
+    case Kind::kTuple: {
+      std::vector<PickleValue> items;
+      for (const UnpickledValue& e : v.elements()) items.push_back(ToPickleValue(e));
+      return v.kind() == Kind::kList ? PickleValue::List(items) : PickleValue::Tuple(items);
+    }
+    case Kind::kDict: {
+      PickleValue d = PickleValue::Dict();
+      for (size_t i = 0; i < v.dict_size(); ++i)
+        d.Set(ToPickleValue(v.dict_key(i)), ToPickleValue(v.dict_value(i)));
+      return d;
+    }
+    case Kind::kArray:
+      return PickleValue::Array(v.array());
+    case Kind::kBytes:
+      break;
+  }
+  throw core::UsageError("ToPickleValue: the pickle writer has no bytes kind");
+}
+
 }  // namespace dsag::formats

@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "formats/npy.h"
+#include "formats/pickle_writer.h"
 
 namespace dsag::formats {
 
@@ -176,5 +177,10 @@ UnpickledValue ParseJoblib(const uint8_t* bytes, size_t size, const std::string&
                            const PickleReadOptions& options = PickleReadOptions());
 UnpickledValue ReadJoblib(const std::string& path,
                           const PickleReadOptions& options = PickleReadOptions());
+
+// The same value for the writer (formats/pickle_writer.h), so what was read
+// can be written again. Throws core::UsageError if it holds bytes, which the
+// writer has no kind for.
+PickleValue ToPickleValue(const UnpickledValue& value);
 
 }  // namespace dsag::formats

@@ -142,17 +142,6 @@ size_t ExpectedItemsize(const NpyArray& a) {
   return FixedItemsize(a.dtype);
 }
 
-// NumPy sets both contiguity flags when at most one axis is longer than 1 or
-// the array is empty; joblib then writes 'C'.
-bool AlsoCContiguous(const NpyArray& a) {
-  int long_axes = 0;
-  for (int64_t d : a.shape) {
-    if (d == 0) return true;
-    if (d > 1) ++long_axes;
-  }
-  return long_axes <= 1;
-}
-
 // Bytes of every array in `v` (plus padding room).
 size_t ArrayBytes(const PickleValue& v) {
   size_t n = 0;
@@ -721,6 +710,15 @@ void WriteJoblib(const std::string& path, const PickleValue& value,
                  const JoblibWriteOptions& options) {
   const std::vector<uint8_t> bytes = SerializeJoblib(value, options);
   WriteFileAtomic(path, bytes.data(), bytes.size());
+}
+
+bool AlsoCContiguous(const NpyArray& a) {
+  int long_axes = 0;
+  for (int64_t d : a.shape) {
+    if (d == 0) return true;
+    if (d > 1) ++long_axes;
+  }
+  return long_axes <= 1;
 }
 
 }  // namespace dsag::formats

@@ -126,4 +126,9 @@ std::vector<uint8_t> SerializeJoblib(const PickleValue& value,
 void WriteJoblib(const std::string& path, const PickleValue& value,
                  const JoblibWriteOptions& options = JoblibWriteOptions());
 
+// NumPy sets both contiguity flags when at most one axis is longer than 1 or
+// the array is empty; joblib (and this writer) then write order 'C' even for
+// an array held in Fortran order.
+bool AlsoCContiguous(const NpyArray& array);
+
 }  // namespace dsag::formats

@@ -582,15 +582,6 @@ TEST(PickleReaderTest, ReadsEveryValueKindOfTheWriterFixtures) {
 
 // --- round trips through the writer ---
 
-bool AlsoCContiguous(const NpyArray& a) {
-  int long_axes = 0;
-  for (int64_t d : a.shape) {
-    if (d == 0) return true;
-    if (d > 1) ++long_axes;
-  }
-  return long_axes <= 1;
-}
-
 // What reading back a value written by the writer must give.
 V FromWriter(const PickleValue& v) {
   switch (v.kind()) {
@@ -625,39 +616,6 @@ V FromWriter(const PickleValue& v) {
     }
   }
   return V::None();
-}
-
-PickleValue ToWriter(const V& v) {
-  switch (v.kind()) {
-    case Kind::kNone:
-      return PickleValue::None();
-    case Kind::kBool:
-      return PickleValue::Bool(v.bool_value());
-    case Kind::kInt:
-      return PickleValue::Int(v.int_value());
-    case Kind::kFloat:
-      return PickleValue::Float(v.float_value());
-    case Kind::kString:
-      return PickleValue::String(v.string_value());
-    case Kind::kList:
-    case Kind::kTuple: {
-      std::vector<PickleValue> items;
-      for (const V& e : v.elements()) items.push_back(ToWriter(e));
-      return v.kind() == Kind::kList ? PickleValue::List(items) : PickleValue::Tuple(items);
-    }
-    case Kind::kDict: {
-      PickleValue d = PickleValue::Dict();
-      for (size_t i = 0; i < v.dict_size(); ++i)
-        d.Set(ToWriter(v.dict_key(i)), ToWriter(v.dict_value(i)));
-      return d;
-    }
-    case Kind::kArray:
-      return PickleValue::Array(v.array());
-    case Kind::kBytes:
-      break;
-  }
-  ADD_FAILURE() << "the writer has no bytes";
-  return PickleValue::None();
 }
 
 PickleValue WriterSample() {
@@ -704,7 +662,7 @@ TEST(PickleReaderTest, RoundTripsJoblibFixturesThroughTheWriter) {
     const V v = ReadJoblib(Fixture(name));
     for (const JoblibWriteOptions& options :
          {JoblibWriteOptions::Joblib014(), JoblibWriteOptions::Joblib12()}) {
-      const std::vector<uint8_t> bytes = SerializeJoblib(ToWriter(v), options);
+      const std::vector<uint8_t> bytes = SerializeJoblib(ToPickleValue(v), options);
       EXPECT_EQ(Parse(bytes), v) << name << " protocol " << options.protocol;
     }
   }

@@ -13,6 +13,7 @@
 
 namespace {
 
+using dsag::formats::AlsoCContiguous;
 using dsag::formats::DType;
 using dsag::formats::NpyArray;
 using dsag::formats::PickleValue;
@@ -25,15 +26,6 @@ dsag::formats::PickleReadOptions FuzzOptions() {
   options.max_objects = 1 << 16;
   options.max_decompressed_bytes = 1 << 24;
   return options;
-}
-
-bool AlsoCContiguous(const NpyArray& a) {
-  int long_axes = 0;
-  for (int64_t d : a.shape) {
-    if (d == 0) return true;
-    if (d > 1) ++long_axes;
-  }
-  return long_axes <= 1;
 }
 
 void CheckArray(const NpyArray& a) {
@@ -88,35 +80,6 @@ bool Check(const UnpickledValue& v, uint64_t* bytes) {
   }
 }
 
-PickleValue ToWriter(const UnpickledValue& v) {
-  switch (v.kind()) {
-    case Kind::kBool:
-      return PickleValue::Bool(v.bool_value());
-    case Kind::kInt:
-      return PickleValue::Int(v.int_value());
-    case Kind::kFloat:
-      return PickleValue::Float(v.float_value());
-    case Kind::kString:
-      return PickleValue::String(v.string_value());
-    case Kind::kList:
-    case Kind::kTuple: {
-      std::vector<PickleValue> items;
-      for (const UnpickledValue& e : v.elements()) items.push_back(ToWriter(e));
-      return v.kind() == Kind::kList ? PickleValue::List(items) : PickleValue::Tuple(items);
-    }
-    case Kind::kDict: {
-      PickleValue d = PickleValue::Dict();
-      for (size_t i = 0; i < v.dict_size(); ++i)
-        d.Set(ToWriter(v.dict_key(i)), ToWriter(v.dict_value(i)));
-      return d;
-    }
-    case Kind::kArray:
-      return PickleValue::Array(v.array());
-    default:
-      return PickleValue::None();
-  }
-}
-
 // What reading back the writer's file must give: the writer says order 'C'
 // for arrays that are both C- and F-contiguous, as joblib does.
 UnpickledValue Expected(const UnpickledValue& v) {
@@ -164,7 +127,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   dsag::formats::PickleReadOptions reread = options;
   reread.max_objects = 1 << 24;
   const UnpickledValue expected = Expected(value);
-  const PickleValue written = ToWriter(value);
+  const PickleValue written = dsag::formats::ToPickleValue(value);
   for (const dsag::formats::JoblibWriteOptions& write :
        {dsag::formats::JoblibWriteOptions::Joblib014(),
         dsag::formats::JoblibWriteOptions::Joblib12()}) {
