@@ -1,18 +1,12 @@
-if(NOT TARGET benchmark::benchmark)
-  find_package(benchmark REQUIRED)
-endif()
+find_package(benchmark REQUIRED)
+
+# Skeleton renderer frames/s at 640x480 (render/).
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE dsag_render dsag_core benchmark::benchmark)
 
 # NPY/NPZ read throughput (formats/npy.h).
-if(NOT TARGET benchmark::benchmark)
-  find_package(benchmark REQUIRED)
-endif()
 add_executable(npz_read_bench npz_read_bench.cc)
 target_link_libraries(npz_read_bench PRIVATE dsag_formats benchmark::benchmark)
-if(NOT TARGET benchmark::benchmark)
-  find_package(benchmark REQUIRED)
-endif()
 
 # MMD-A + MMD-S timing and peak RSS (metrics/); bench/mmd_vs_numpy.py runs it
 # side by side with the NumPy reference formulation.
@@ -22,16 +16,10 @@ target_link_libraries(mmd_bench PRIVATE dsag_compile_options dsag_metrics benchm
 
 # Dataset file read throughput (formats/dataset.h); bench/dataset_read_vs_h5py.sh
 # runs it side by side with h5py on a >= 1 GB file.
-if(NOT TARGET benchmark::benchmark)
-  find_package(benchmark REQUIRED)
-endif()
 add_executable(dataset_read_bench dataset_read_bench.cc)
 target_link_libraries(dataset_read_bench PRIVATE dsag_formats benchmark::benchmark)
 
 # Refinement frames/s per core and thread scaling; `refine_bench --quality`
 # prints the raw / savgol / one-euro / ceres table (refine/).
-if(NOT TARGET benchmark::benchmark)
-  find_package(benchmark REQUIRED)
-endif()
 add_executable(refine_bench refine_bench.cc)
 target_link_libraries(refine_bench PRIVATE dsag_refine dsag_prep benchmark::benchmark)
