@@ -62,10 +62,16 @@ struct Dataset {
   int64_t TotalFrames() const;
 };
 
-// Checks that every sequence's arrays have the sizes its num_frames, actor
-// count and the skeleton imply, labels index class_names, and values are
-// finite. Returns "" when sound, else the first problem found, naming the
-// sequence and the field.
-std::string CheckDataset(const Dataset& dataset);
+// Checks that a sequence's arrays have the sizes its num_frames, actor count
+// and the skeleton imply, its label indexes `num_classes` classes, and values
+// are finite. With `metadata_only`, the per-frame arrays are not looked at
+// (a sequence of DatasetReader::metadata(), or one about to be streamed).
+// Returns "" when sound, else the first problem, naming the sequence and the
+// field.
+std::string CheckSequence(const Skeleton& skeleton, size_t num_classes, const Sequence& sequence,
+                          bool metadata_only = false);
+
+// CheckSequence for every sequence, plus the class table.
+std::string CheckDataset(const Dataset& dataset, bool metadata_only = false);
 
 }  // namespace dsag::core

@@ -95,12 +95,12 @@ void Sync(const std::string& path, const std::string& target) {
   ::close(fd);
 }
 
-void CheckWritable(const std::string& path, const core::Dataset& d) {
+void CheckWritable(const std::string& path, const core::Dataset& d, bool metadata_only) {
   auto fail = [&](const std::string& field, const std::string& message) {
     throw core::InputError(path, field, "cannot write: " + message);
   };
   if (const std::string e = core::CheckSkeleton(d.skeleton); !e.empty()) fail("skeleton", e);
-  if (const std::string e = core::CheckDataset(d); !e.empty()) fail("dataset", e);
+  if (const std::string e = core::CheckDataset(d, metadata_only); !e.empty()) fail("dataset", e);
   // The reader rebuilds the skeleton from its topology id, so it must match.
   core::Skeleton reference;
   try {
@@ -131,11 +131,41 @@ void CheckWritable(const std::string& path, const core::Dataset& d) {
       all_rotations &= !a.rotations_6d.empty();
     }
   }
-  if (any_rotations && !all_rotations)
+  if (!metadata_only && any_rotations && !all_rotations)
     fail("rotations_6d", "some actors have rotations and others none (all or none)");
 }
 
-void WriteContents(h5::File& file, const core::Dataset& d, const DatasetWriteOptions& options) {
+bool HasRotations(const core::Dataset& d) {
+  for (const auto& s : d.sequences)
+    for (const auto& a : s.actors)
+      if (!a.rotations_6d.empty()) return true;
+  return false;
+}
+
+// Checks that a streamed sequence is the one the metadata announced.
+void CheckStreamed(const std::string& path, const core::Dataset& meta, int64_t index,
+                   bool has_rotations, const core::Sequence& s) {
+  const core::Sequence& m = meta.sequences[index];
+  auto fail = [&](const std::string& message) {
+    throw core::InputError(path, "sequences[" + std::to_string(index) + "]",
+                           "cannot write: " + message);
+  };
+  if (s.name != m.name || s.num_frames != m.num_frames || s.actors.size() != m.actors.size())
+    fail("the sequence given (" + Quote(s.name) + ", " + std::to_string(s.num_frames) +
+         " frames, " + std::to_string(s.actors.size()) + " actors) is not the one announced (" +
+         Quote(m.name) + ", " + std::to_string(m.num_frames) + " frames, " +
+         std::to_string(m.actors.size()) + " actors)");
+  if (const std::string e = core::CheckSequence(meta.skeleton, meta.class_names.size(), s);
+      !e.empty())
+    fail(e);
+  for (const auto& a : s.actors)
+    if (a.rotations_6d.empty() == has_rotations)
+      fail("sequence " + Quote(s.name) +
+           (has_rotations ? " has no rotations_6d" : " has rotations_6d the file does not"));
+}
+
+void WriteContents(h5::File& file, const std::string& path, const core::Dataset& d, bool rotations,
+                   const SequenceSource& source, const DatasetWriteOptions& options) {
   h5::ArrayLayout table;
   table.chunk_rows = kTableChunkRows;
   table.shuffle = options.shuffle;
@@ -231,9 +261,6 @@ void WriteContents(h5::File& file, const core::Dataset& d, const DatasetWriteOpt
   // The frames of every sequence, back to back, staged in chunk-aligned
   // blocks so HDF5 writes whole chunks and never reads one back.
   file.CreateGroup("/frames");
-  bool rotations = false;
-  for (const auto& s : d.sequences)
-    for (const auto& a : s.actors) rotations |= !a.rotations_6d.empty();
   h5::Array joints = h5::Array::Create<float>(file, "/frames/joints", {F, P, J, 3}, frames);
   h5::Array root = h5::Array::Create<float>(file, "/frames/root", {F, P, 3}, frames);
   h5::Array valid = h5::Array::Create<uint8_t>(file, "/frames/valid", {F, P}, frames);
@@ -265,7 +292,9 @@ void WriteContents(h5::File& file, const core::Dataset& d, const DatasetWriteOpt
     reset();
   };
   reset();
-  for (const core::Sequence& s : d.sequences) {
+  for (int64_t i = 0; i < N; ++i) {
+    const core::Sequence& s = source(i);
+    CheckStreamed(path, d, i, rotations, s);
     for (int64_t t = 0; t < s.num_frames; ++t) {
       if (filled == block_rows) flush();
       for (size_t p = 0; p < s.actors.size(); ++p) {
@@ -442,15 +471,16 @@ std::string DatasetWriteOptions::Check() const {
   return "";
 }
 
-void WriteDataset(const std::string& path, const core::Dataset& dataset,
-                  const DatasetWriteOptions& options) {
+void WriteDatasetStreaming(const std::string& path, const core::Dataset& metadata,
+                           bool has_rotations, const SequenceSource& source,
+                           const DatasetWriteOptions& options) {
   if (const std::string e = options.Check(); !e.empty())
     throw core::UsageError("DatasetWriteOptions: " + e);
-  CheckWritable(path, dataset);
+  CheckWritable(path, metadata, /*metadata_only=*/true);
   TempFile temp(path + ".tmp-" + RandomSuffix());
   {
     h5::File file = h5::File::Create(temp.path());
-    WriteContents(file, dataset, options);
+    WriteContents(file, path, metadata, has_rotations, source, options);
     file.Close();
   }
   Sync(temp.path(), path);
@@ -464,6 +494,16 @@ void WriteDataset(const std::string& path, const core::Dataset& dataset,
   temp.Commit();
   const std::filesystem::path folder = std::filesystem::absolute(path).parent_path();
   Sync(folder.string(), path);
+}
+
+void WriteDataset(const std::string& path, const core::Dataset& dataset,
+                  const DatasetWriteOptions& options) {
+  if (const std::string e = options.Check(); !e.empty())
+    throw core::UsageError("DatasetWriteOptions: " + e);
+  CheckWritable(path, dataset, /*metadata_only=*/false);
+  WriteDatasetStreaming(
+      path, dataset, HasRotations(dataset),
+      [&](int64_t i) -> const core::Sequence& { return dataset.sequences[i]; }, options);
 }
 
 namespace internal {

@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -51,6 +52,21 @@ struct DatasetWriteOptions {
 // the same bytes.
 void WriteDataset(const std::string& path, const core::Dataset& dataset,
                   const DatasetWriteOptions& options = {});
+
+// Where a streamed write gets sequence `index` with its frames: called once
+// per sequence, in order; the reference must stay valid until the next call.
+// It must be the metadata's sequence `index` (same name, num_frames, actors).
+using SequenceSource = std::function<const core::Sequence&(int64_t index)>;
+
+// WriteDataset for datasets too large to hold in memory: `metadata` is the
+// dataset whose sequences carry no frames (actors with rest_offsets only, as
+// DatasetReader::metadata() gives them), `has_rotations` says whether the
+// frames carry rotations_6d, and the frames come from `source` one sequence
+// at a time, so memory stays at one sequence plus one write block. The same
+// bytes as WriteDataset of the whole dataset; the same atomic write.
+void WriteDatasetStreaming(const std::string& path, const core::Dataset& metadata,
+                           bool has_rotations, const SequenceSource& source,
+                           const DatasetWriteOptions& options = {});
 
 // Reads a whole file. Throws InputError naming the file, the object and what
 // was expected versus found for anything that is not a sound schema-v1 file.

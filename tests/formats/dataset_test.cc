@@ -390,6 +390,56 @@ TEST_F(DatasetFileTest, WritesIdenticalBytesForIdenticalInput) {
   EXPECT_EQ(Bytes(Path("a.h5")), Bytes(Path("b.h5")));
 }
 
+// The dataset without frames, as WriteDatasetStreaming takes it.
+core::Dataset MetadataOf(const core::Dataset& d) {
+  core::Dataset meta = d;
+  for (auto& s : meta.sequences)
+    for (auto& a : s.actors) {
+      a.rotations_6d.clear();
+      a.root.clear();
+      a.joints.clear();
+      a.valid.clear();
+    }
+  return meta;
+}
+
+TEST_F(DatasetFileTest, StreamingWriteGivesTheSameBytesAsWholeWrite) {
+  core::Dataset d = RandomDataset({{300, 2}, {7, 1}, {600, 1}, {1, 2}}, 21);
+  d.rejects = {{"S001C001P001R001A050", "contact", "actor distance 0.010 m"}};
+  WriteDataset(Path("whole.h5"), d);
+  std::vector<int64_t> asked;
+  WriteDatasetStreaming(Path("streamed.h5"), MetadataOf(d), true,
+                        [&](int64_t i) -> const core::Sequence& {
+                          asked.push_back(i);
+                          return d.sequences[i];
+                        });
+  EXPECT_EQ(asked, (std::vector<int64_t>{0, 1, 2, 3}));
+  EXPECT_EQ(Bytes(Path("whole.h5")), Bytes(Path("streamed.h5")));
+}
+
+TEST_F(DatasetFileTest, StreamingWriteRefusesASequenceOtherThanAnnounced) {
+  const core::Dataset d = RandomDataset({{20, 1}, {30, 1}}, 22);
+  const std::string path = Path("s.h5");
+  try {
+    WriteDatasetStreaming(path, MetadataOf(d), true, [&](int64_t i) -> const core::Sequence& {
+      return d.sequences[1 - i];  // Out of order.
+    });
+    FAIL() << "expected InputError";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not the one announced"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(path));
+  // A sequence without the rotations the file was announced with.
+  core::Dataset no_rot = d;
+  for (auto& s : no_rot.sequences)
+    for (auto& a : s.actors) a.rotations_6d.clear();
+  EXPECT_THROW(WriteDatasetStreaming(
+                   path, MetadataOf(d), true,
+                   [&](int64_t i) -> const core::Sequence& { return no_rot.sequences[i]; }),
+               core::InputError);
+  EXPECT_EQ(Listing(), std::vector<std::string>{});
+}
+
 TEST_F(DatasetFileTest, AtomicWriteLeavesOnlyTheTarget) {
   const core::Dataset d = RandomDataset({{5, 1}}, 11);
   WriteDataset(Path("d.h5"), d);
