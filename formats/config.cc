@@ -37,6 +37,26 @@ std::vector<T> List(const YAML::Node& node, const std::string& source, const std
   return out;
 }
 
+ConfigBinder::Table Rows(const YAML::Node& node, const std::string& source,
+                         const std::string& key) {
+  if (!node.IsSequence()) throw InputError(source, key, "expected a list of mappings");
+  ConfigBinder::Table out;
+  for (size_t i = 0; i < node.size(); ++i) {
+    const std::string where = key + "[" + std::to_string(i) + "]";
+    if (!node[i].IsMap()) throw InputError(source, where, "expected a mapping of scalars");
+    std::map<std::string, std::string> row;
+    for (auto it = node[i].begin(); it != node[i].end(); ++it) {
+      const std::string name = it->first.as<std::string>();
+      if (!it->second.IsScalar())
+        throw InputError(source, where + "." + name, "expected a scalar value");
+      if (!row.emplace(name, it->second.Scalar()).second)
+        throw InputError(source, where + "." + name, "repeats");
+    }
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
 void Assign(const ConfigBinder::Target& target, const YAML::Node& node, const std::string& source,
             const std::string& key) {
   std::visit(
@@ -54,8 +74,10 @@ void Assign(const ConfigBinder::Target& target, const YAML::Node& node, const st
           *field = List<int>(node, source, key, "integers");
         } else if constexpr (std::is_same_v<F, std::vector<double>>) {
           *field = List<double>(node, source, key, "numbers");
-        } else {
+        } else if constexpr (std::is_same_v<F, std::vector<std::string>>) {
           *field = List<std::string>(node, source, key, "strings");
+        } else {
+          *field = Rows(node, source, key);
         }
       },
       target);
@@ -72,6 +94,14 @@ void EmitValue(YAML::Emitter& out, const ConfigBinder::Target& target) {
                              std::is_same_v<F, std::vector<std::string>>) {
           out << YAML::Flow << YAML::BeginSeq;
           for (const auto& v : *field) out << v;
+          out << YAML::EndSeq;
+        } else if constexpr (std::is_same_v<F, ConfigBinder::Table>) {
+          out << YAML::BeginSeq;
+          for (const auto& row : *field) {
+            out << YAML::Flow << YAML::BeginMap;
+            for (const auto& [name, value] : row) out << YAML::Key << name << YAML::Value << value;
+            out << YAML::EndMap;
+          }
           out << YAML::EndSeq;
         } else {
           out << *field;
@@ -97,7 +127,8 @@ size_t EditDistance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
-void ConfigBinder::Bind(const std::string& key, Target target, std::string help) {
+void ConfigBinder::Bind(const std::string& bare_key, Target target, std::string help) {
+  const std::string key = prefix_.empty() ? bare_key : prefix_ + "." + bare_key;
   if (index_.count(key)) throw core::UsageError("config key bound twice: " + key);
   index_[key] = entries_.size();
   entries_.push_back({key, target, std::move(help)});
@@ -162,6 +193,32 @@ void ConfigBinder::LoadFile(const std::string& path) {
   std::stringstream text;
   text << in.rdbuf();
   LoadString(text.str(), path);
+}
+
+void ConfigBinder::Set(const std::string& assignment, const std::string& source) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError(source, assignment, "expected key=value");
+  const std::string key = assignment.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, key, std::string("malformed value: ") + e.what());
+  }
+  // Nest the value under the key's parts, so LoadString walks it like a file.
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  YAML::Node node = value;
+  for (auto it = parts.rbegin(); it != parts.rend(); ++it) {
+    YAML::Node parent(YAML::NodeType::Map);
+    parent[*it] = node;
+    node = parent;
+  }
+  YAML::Emitter out;
+  out << node;
+  LoadString(out.c_str(), source);
 }
 
 std::string ConfigBinder::Dump() const {

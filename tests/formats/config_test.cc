@@ -126,5 +126,61 @@ TEST(ConfigTest, EditDistanceCountsEdits) {
   EXPECT_EQ(EditDistance("same", "same"), 0u);
 }
 
+TEST(ConfigTest, LoadsATableOfScalarMapsAndDumpsItBack) {
+  ConfigBinder::Table rows;
+  ConfigBinder b;
+  b.Bind("classes", &rows, "the class table");
+  b.LoadString("classes:\n  - {id: 1, name: drink water, keep: true}\n  - {id: 50, name: punch}\n",
+               "t.yaml");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("id"), "1");
+  EXPECT_EQ(rows[0].at("name"), "drink water");
+  EXPECT_EQ(rows[1].count("keep"), 0u);
+  ConfigBinder::Table again;
+  ConfigBinder b2;
+  b2.Bind("classes", &again);
+  b2.LoadString(b.Dump(), "dump");
+  EXPECT_EQ(again, rows);
+  EXPECT_THROW(b.LoadString("classes: [{id: [1, 2]}]\n", "t.yaml"), core::InputError);
+  EXPECT_THROW(b.LoadString("classes: {id: 1}\n", "t.yaml"), core::InputError);
+}
+
+TEST(ConfigTest, SetOverridesOneNestedKey) {
+  int iterations = 5;
+  double weight = 1.0;
+  std::vector<int> views;
+  ConfigBinder b;
+  b.Bind("solver.max_iterations", &iterations);
+  b.Bind("data.weight", &weight);
+  b.Bind("views", &views);
+  b.Set("solver.max_iterations=12", "--set");
+  b.Set("views=[3, 1, 2, 2]", "--set");
+  EXPECT_EQ(iterations, 12);
+  EXPECT_EQ(views, (std::vector<int>{3, 1, 2, 2}));
+  EXPECT_DOUBLE_EQ(weight, 1.0);
+  try {
+    b.Set("solver.max_iteration=3", "--set");
+    FAIL();
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("did you mean 'solver.max_iterations'"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(b.Set("no_equals_sign", "--set"), core::InputError);
+  EXPECT_THROW(b.Set("data.weight=abc", "--set"), core::InputError);
+}
+
+TEST(ConfigTest, PrefixPutsLaterKeysInASection) {
+  int a = 0, b_value = 0;
+  ConfigBinder b;
+  b.Bind("top", &a);
+  b.SetPrefix("refine");
+  b.Bind("solver.max_iterations", &b_value);
+  b.SetPrefix("");
+  b.LoadString("top: 1\nrefine:\n  solver:\n    max_iterations: 9\n", "t.yaml");
+  EXPECT_EQ(a, 1);
+  EXPECT_EQ(b_value, 9);
+  EXPECT_EQ(b.Keys(), (std::vector<std::string>{"top", "refine.solver.max_iterations"}));
+}
+
 }  // namespace
 }  // namespace dsag::formats
