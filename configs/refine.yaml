@@ -64,6 +64,7 @@ solver:
   threads: 1                   # Threads of one solve; tracks run in parallel.
 
 threads: 0                     # Tracks in parallel; 0 = every core.
+record_times: false            # Solve times in refine_*time_s (outputs then differ run to run).
 
 baselines:
   savgol_window: 7

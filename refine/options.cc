@@ -129,6 +129,7 @@ void RefineOptions::Bind(formats::ConfigBinder* b) {
   b->Bind("solver.derivatives", &derivatives, "analytic | autodiff");
   b->Bind("solver.threads", &solver_threads, "threads of one solve");
   b->Bind("threads", &threads, "tracks in parallel; 0 = all cores");
+  b->Bind("record_times", &record_times, "store solve times (outputs then differ run to run)");
   b->Bind("baselines.savgol_window", &savgol_window);
   b->Bind("baselines.savgol_order", &savgol_order);
   b->Bind("baselines.one_euro_min_cutoff_hz", &one_euro_min_cutoff_hz);

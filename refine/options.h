@@ -119,6 +119,9 @@ struct RefineOptions {
   int solver_threads = 1;
   // Tracks refined in parallel; 0 uses every core.
   int threads = 0;
+  // Store solve times in the refine_*time_s columns. Off: times differ from
+  // run to run, and outputs must be the same bytes for the same input.
+  bool record_times = false;
 
   // --- Baselines (comparison only).
   int savgol_window = 7;  // Odd.

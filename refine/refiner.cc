@@ -631,7 +631,7 @@ SequenceSummary RefineSequence(const core::Skeleton& skeleton, core::Sequence* s
     for (int t : {kConvergence, kNoConvergence, kFailure})
       if (s.termination == TerminationName(t)) term = t;
     c[prefix + "termination"] = term;
-    c[prefix + "time_s"] = s.time_s;
+    if (options.record_times) c[prefix + "time_s"] = s.time_s;
     c[prefix + "off_axis_raw_deg"] = s.off_axis_raw_deg;
     c[prefix + "off_axis_deg"] = s.off_axis_deg;
     c[prefix + "filled_frames"] = static_cast<double>(s.filled_frames);
@@ -648,7 +648,9 @@ SequenceSummary RefineSequence(const core::Skeleton& skeleton, core::Sequence* s
   }
   sequence->columns["refine_method"] = MethodCode(options.method);
   sequence->columns["refine_status"] = static_cast<double>(out.status);
-  sequence->columns["refine_time_s"] = std::chrono::duration<double>(Clock::now() - start).count();
+  if (options.record_times)
+    sequence->columns["refine_time_s"] =
+        std::chrono::duration<double>(Clock::now() - start).count();
   return out;
 }
 
