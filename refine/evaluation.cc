@@ -66,7 +66,11 @@ MotionErrors CompareActor(const core::Skeleton& skeleton, const core::ActorMotio
     const size_t base = static_cast<size_t>(t) * J * 3;
     return static_cast<double>(a.joints[base + 3 * j + k]) - a.joints[base + k];
   };
-  double pos = 0;
+  std::vector<uint8_t> is_hand(J, 0);
+  for (const int j : skeleton.hand_joints)
+    if (j >= 0 && j < J) is_hand[j] = 1;
+  const int hands = static_cast<int>(std::count(is_hand.begin(), is_hand.end(), 1));
+  double pos = 0, hand = 0;
   for (int64_t t = 0; t < T; ++t) {
     if (!used[t]) continue;
     for (int j = 0; j < J; ++j) {
@@ -76,9 +80,13 @@ MotionErrors CompareActor(const core::Skeleton& skeleton, const core::ActorMotio
         d2 += d * d;
       }
       pos += std::sqrt(d2);
+      if (is_hand[j]) hand += std::sqrt(d2);
     }
   }
   e.mpjpe_mm = 1000 * pos / (static_cast<double>(e.frames) * J);
+  if (hands < J)
+    e.body_mpjpe_mm = 1000 * (pos - hand) / (static_cast<double>(e.frames) * (J - hands));
+  if (hands > 0) e.hand_mpjpe_mm = 1000 * hand / (static_cast<double>(e.frames) * hands);
   double acc = 0;
   for (int64_t t = 1; t + 1 < T; ++t) {
     if (!used[t - 1] || !used[t] || !used[t + 1]) continue;
@@ -127,6 +135,11 @@ void ErrorAccumulator::Add(const MotionErrors& e) {
   if (e.frames > 0 && std::isfinite(e.mpjpe_mm)) {
     sum_.frames += e.frames;
     mpjpe_ += e.mpjpe_mm * e.frames;
+    if (std::isfinite(e.body_mpjpe_mm)) body_ += e.body_mpjpe_mm * e.frames;
+    if (std::isfinite(e.hand_mpjpe_mm)) {
+      hand_ += e.hand_mpjpe_mm * e.frames;
+      hand_frames_ += e.frames;
+    }
   }
   if (e.accel_frames > 0 && std::isfinite(e.accel_error_mm)) {
     sum_.accel_frames += e.accel_frames;
@@ -145,6 +158,8 @@ void ErrorAccumulator::Add(const MotionErrors& e) {
 MotionErrors ErrorAccumulator::Mean() const {
   MotionErrors m = sum_;
   if (sum_.frames > 0) m.mpjpe_mm = mpjpe_ / sum_.frames;
+  if (sum_.frames > 0) m.body_mpjpe_mm = body_ / sum_.frames;
+  if (hand_frames_ > 0) m.hand_mpjpe_mm = hand_ / hand_frames_;
   if (sum_.accel_frames > 0) m.accel_error_mm = accel_ / sum_.accel_frames;
   if (sum_.finger_joints > 0) m.finger_off_axis_deg = off_axis_ / sum_.finger_joints;
   if (sum_.hinge_joints > 0) m.axis_error_deg = axis_ / sum_.hinge_joints;

@@ -30,6 +30,10 @@ struct MotionErrors {
   // Mean per-joint position error after root alignment (the root joint's
   // position subtracted per frame from both), millimetres.
   double mpjpe_mm = std::numeric_limits<double>::quiet_NaN();
+  // The same over the body joints only, and over the finger joints only
+  // (skeleton.hand_joints; NaN for a skeleton without fingers).
+  double body_mpjpe_mm = std::numeric_limits<double>::quiet_NaN();
+  double hand_mpjpe_mm = std::numeric_limits<double>::quiet_NaN();
   // Mean per-joint error of the second difference of root-aligned positions,
   // millimetres per frame^2 (the usual acceleration error of pose estimation).
   double accel_error_mm = std::numeric_limits<double>::quiet_NaN();
@@ -60,7 +64,8 @@ class ErrorAccumulator {
 
  private:
   MotionErrors sum_;
-  double mpjpe_ = 0, accel_ = 0, off_axis_ = 0, axis_ = 0;
+  double mpjpe_ = 0, body_ = 0, hand_ = 0, accel_ = 0, off_axis_ = 0, axis_ = 0;
+  int64_t hand_frames_ = 0;
 };
 
 }  // namespace dsag::refine
