@@ -116,14 +116,14 @@ std::vector<float> SpinJoints(const PosedSmplx& body) {
   const Pose p(body);
   std::vector<float> out;
   out.reserve(kSpinJoints * 3);
-  const Vector3d neck = 0.5 * (p.P(kLeftShoulder) + p.P(kRightShoulder));
-  const Vector3d mid_hip = 0.5 * (p.P(kLeftHip) + p.P(kRightHip));
-  // OpenPose BODY_25.
+  // OpenPose BODY_25, as SPIN regresses it: "OP Neck" and "OP MidHip" are
+  // SMPL's neck and pelvis joints themselves (SPIN's JOINT_MAP), which is
+  // where VIBE users (and vibe_reader.h) take the root from.
   Put(&out, Nose(p));
-  Put(&out, neck);
+  Put(&out, p.P(kNeck));
   for (int j : {kRightShoulder, kRightElbow, kRightWrist, kLeftShoulder, kLeftElbow, kLeftWrist})
     Put(&out, p.P(j));
-  Put(&out, mid_hip);
+  Put(&out, p.P(kPelvis));
   for (int j : {kRightHip, kRightKnee, kRightAnkle, kLeftHip, kLeftKnee, kLeftAnkle})
     Put(&out, p.P(j));
   Put(&out, Eye(p, -1));
