@@ -1,5 +1,6 @@
 # prep/: estimator adapters, tracking, filters, the prep pipeline and the
 # synth corpus (its generator, corruption model and ExPose/VIBE writers).
+
 dsag_library(prep
   SOURCES
     file_output.cc
@@ -9,5 +10,12 @@ dsag_library(prep
     synth_landmarks.cc
     expose_writer.cc
     vibe_writer.cc
+    observation.cc
+    expose_reader.cc
+    vibe_reader.cc
+    body_model.cc
+    assignment.cc
+    track.cc
+    filters.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)
