@@ -17,5 +17,6 @@ dsag_library(prep
     assignment.cc
     track.cc
     filters.cc
+    ntu.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)

@@ -45,13 +45,6 @@ double WrapDegrees(double a) {
   return a - 180.0;
 }
 
-std::string NtuName(int setup, int camera, int performer, int replication, int action) {
-  char buf[96];
-  std::snprintf(buf, sizeof(buf), "S%03dC%03dP%03dR%03dA%03d", setup, camera, performer,
-                replication, action);
-  return buf;
-}
-
 // A performer's height: the same in every sequence of the corpus.
 double PerformerHeight(const SynthCorpusOptions& c, int performer) {
   SynthRng rng(DeriveSeed(c.seed, performer, kPerformerStream));
@@ -149,14 +142,6 @@ SynthFormat ParseSynthFormat(std::string_view name) {
 
 std::string_view SynthFormatName(SynthFormat format) {
   return format == SynthFormat::kExpose ? "expose" : "vibe";
-}
-
-bool IsNtuTrainingPerformer(int performer) {
-  static const std::set<int> kTrain = {1,  2,  4,  5,  8,  9,  13, 14, 15, 16,  17, 18, 19, 25,
-                                       27, 28, 31, 34, 35, 38, 45, 46, 47, 49,  50, 52, 53, 54,
-                                       55, 56, 57, 58, 59, 70, 74, 78, 80, 81,  82, 83, 84, 85,
-                                       86, 89, 91, 92, 93, 94, 95, 97, 98, 100, 103};
-  return kTrain.count(performer) != 0;
 }
 
 std::string SynthCorpusOptions::Check() const {
@@ -292,7 +277,8 @@ std::vector<SynthSequencePlan> PlanSynthCorpus(const SynthOptions& options,
       for (int attempt = 0;; ++attempt) {
         p.setup = rng.UniformInt(1, c.setups);
         p.performer = rng.UniformInt(1, c.performers);
-        p.name = NtuName(p.setup, p.camera, p.performer, p.replication, classes[label].source_id);
+        p.name = FormatNtuName(
+            {p.setup, p.camera, p.performer, p.replication, classes[label].source_id});
         if (!names.count(p.name)) break;
         if (attempt > 1000)
           throw core::UsageError(

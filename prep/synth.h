@@ -28,6 +28,7 @@
 #include "core/sequence.h"
 #include "formats/config.h"
 #include "prep/expose_writer.h"
+#include "prep/ntu.h"
 #include "prep/synth_actions.h"
 #include "prep/synth_corruption.h"
 #include "prep/vibe_writer.h"
@@ -164,8 +165,5 @@ struct SynthSummary {
 SynthSummary WriteSynthCorpus(const SynthOptions& options, SynthFormat format,
                               const std::string& out_dir, bool force,
                               const core::Provenance& provenance);
-
-// NTU RGB+D 120's cross-subject training performers (PROTOCOL.md §3).
-bool IsNtuTrainingPerformer(int performer);
 
 }  // namespace dsag::prep
