@@ -8,7 +8,9 @@ add_executable(dsag
   synth.cc
   refine.cc
   render.cc
-  metrics.cc)
+  metrics.cc
+  prep.cc
+  compare.cc)
 target_link_libraries(dsag PRIVATE
   dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics dsag_model dsag_render
   CLI11::CLI11 nlohmann_json::nlohmann_json)

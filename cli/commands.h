@@ -12,5 +12,8 @@ int RunSynth(int argc, char** argv);
 int RunRefine(int argc, char** argv);
 int RunRender(int argc, char** argv);
 int RunMetrics(int argc, char** argv);
+int RunPrep(int argc, char** argv);
+int RunMerge(int argc, char** argv);
+int RunCompare(int argc, char** argv);
 
 }  // namespace dsag::cli

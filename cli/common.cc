@@ -1,5 +1,7 @@
 #include "cli/common.h"
 
+#include <algorithm>
+
 #include <spdlog/spdlog.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -57,18 +59,31 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
   }
 }
 
-std::string CommandLine(int argc, char** argv) {
+std::string CommandLine(int argc, char** argv, const std::vector<std::string>& omit) {
   // --threads never changes a result (every command is deterministic in its
   // thread count), so it is left out: outputs of runs that differ only in
   // threads stay byte-identical.
+  std::vector<std::string> flags = omit;
+  flags.push_back("--threads=");
   std::string out = "dsag";
   for (int i = 0; i < argc; ++i) {
     const std::string arg = argv[i];
-    if (arg == "--threads" && i + 1 < argc) {
-      ++i;
-      continue;
+    bool skip = false;
+    for (const std::string& f : flags) {
+      if (!f.empty() && f.back() == '=') {  // A flag with a value.
+        const std::string bare = f.substr(0, f.size() - 1);
+        if (arg == bare && i + 1 < argc) {
+          ++i;
+          skip = true;
+        } else if (arg.rfind(f, 0) == 0) {
+          skip = true;
+        }
+      } else if (arg == f) {
+        skip = true;
+      }
+      if (skip) break;
     }
-    if (arg.rfind("--threads=", 0) == 0) continue;
+    if (skip) continue;
     out += ' ';
     out += arg;
   }

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace dsag::cli {
 
@@ -39,8 +40,10 @@ class Runtime {
 // CLI11 parse errors and InputError/UsageError -> 1, anything else -> 2.
 int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 
-// The command line as one string, for provenance (without --threads).
-std::string CommandLine(int argc, char** argv);
+// The command line as one string, for provenance, without --threads and the
+// flags in `omit` that do not change the output: "--flag" alone, "--flag="
+// with its value (e.g. prep's --resume and --stop-after=).
+std::string CommandLine(int argc, char** argv, const std::vector<std::string>& omit = {});
 
 // Prints a JSON object on stdout (indent 2, newline).
 void PrintJson(const nlohmann::json& json);

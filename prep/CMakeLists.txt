@@ -1,6 +1,12 @@
 # prep/: estimator adapters, tracking, filters, the prep pipeline and the
 # synth corpus (its generator, corruption model and ExPose/VIBE writers).
 
+# The built-in prep config is configs/ntu_xpose.yaml, compiled in.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/configs/ntu_xpose.yaml)
+file(READ ${CMAKE_SOURCE_DIR}/configs/ntu_xpose.yaml DSAG_NTU_XPOSE_YAML)
+configure_file(default_config.cc.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc @ONLY)
+
 dsag_library(prep
   SOURCES
     file_output.cc
@@ -18,5 +24,8 @@ dsag_library(prep
     track.cc
     filters.cc
     ntu.cc
+    pipeline.cc
+    compare.cc
+    ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)

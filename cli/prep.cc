@@ -1,0 +1,142 @@
+// dsag prep: estimator outputs -> tracked, filtered, refined, labelled
+// dataset (prep/pipeline.h does the work); dsag merge: shard outputs -> one
+// dataset.
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "core/error.h"
+#include "core/logging.h"
+#include "core/version.h"
+#include "formats/config.h"
+#include "prep/default_config.h"
+#include "prep/pipeline.h"
+
+namespace dsag::cli {
+
+int RunPrep(int argc, char** argv) {
+  CLI::App app("Turn ExPose / VIBE outputs into a tracked, filtered, refined, labelled dataset",
+               "dsag prep");
+  CommonOptions common;
+  std::string in, out, config, source, manifest, body_model, shard;
+  std::vector<std::string> sets;
+  bool no_refine = false, resume = false;
+  AddCommonOptions(&app, &common);
+  app.add_option("--in", in, "Folder with one subfolder per video")->required();
+  app.add_option("--out", out, "Output dataset (.h5), written atomically")->required();
+  app.add_option("--source", source, "expose | vibe (default: the config's)")
+      ->check(CLI::IsMember({"expose", "vibe"}));
+  app.add_option("--config", config,
+                 "YAML config; the built-in default is configs/ntu_xpose.yaml (NTU-Xpose)");
+  app.add_option("--set", sets, "Override one config key: --set filters.min_frames=40")->take_all();
+  app.add_option("--manifest", manifest,
+                 "CSV mapping folder -> name, class and ids (for non-NTU folder names)");
+  app.add_option("--body-model", body_model,
+                 "SMPL-X/SMPL-H/SMPL .npz for the rest skeleton (sets rest_offsets: body_model)");
+  app.add_flag("--no-refine", no_refine, "Skip the refinement (refine.enabled: false)");
+  app.add_flag("--resume", resume,
+               "Continue an interrupted run from <out>.journal without redoing finished videos");
+  app.add_option("--shard", shard, "K/N: process every N-th video from the K-th (1-based)");
+  int64_t stop_after = -1;
+  app.add_option("--stop-after", stop_after,
+                 "Stop after N more videos without writing --out (continue with --resume)")
+      ->check(CLI::NonNegativeNumber);
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    // The built-in config, then the file, then --set, then the flags.
+    prep::PrepOptions options;
+    formats::ConfigBinder binder;
+    options.Bind(&binder);
+    binder.LoadString(prep::DefaultPrepConfig(), "built-in configs/ntu_xpose.yaml");
+    if (!config.empty()) binder.LoadFile(config);
+    for (const std::string& s : sets) binder.Set(s, "--set");
+    if (app.count("--source")) options.source = source;
+    if (no_refine) options.refine = false;
+    if (!body_model.empty()) {
+      options.body_model = body_model;
+      options.rest_offsets = "body_model";
+    }
+    options.Finalize(config.empty() ? "built-in configs/ntu_xpose.yaml" : config);
+    prep::PrepInput input;
+    input.root = in;
+    input.manifest = manifest;
+    input.stop_after = stop_after;
+    if (!shard.empty()) {
+      int k = 0, n = 0;
+      char tail = 0;
+      if (std::sscanf(shard.c_str(), "%d/%d%c", &k, &n, &tail) != 2 || n < 1 || k < 1 || k > n)
+        throw core::UsageError("prep: --shard must be K/N with 1 <= K <= N, got '" + shard + "'");
+      input.shard_index = k;
+      input.shard_count = n;
+    }
+    const std::string problem = options.Check();
+    if (!problem.empty()) throw core::UsageError("prep options: " + problem);
+
+    core::ProgressBarOptions bar_options;
+    bar_options.label = "prep";
+    bar_options.extra_name = "rejects";
+    // The total is known once the videos are listed; list them here for it.
+    bar_options.total = static_cast<int64_t>(prep::ListVideos(input, options).size());
+    core::ProgressBar bar(bar_options);
+    const prep::PrepReport report = prep::RunPrep(
+        input, options, out, resume,
+        core::MakeProvenance(options.source, CommandLine(argc, argv, {"--resume", "--stop-after="}),
+                             binder.Dump()),
+        &bar);
+    bar.Finish();
+    nlohmann::ordered_json reasons = nlohmann::ordered_json::object();
+    for (const auto& [reason, count] : report.rejects_by_reason) reasons[reason] = count;
+    PrintJson(nlohmann::ordered_json{
+        {"in", in},
+        {"out", out},
+        {"source", options.source},
+        {"shard", std::to_string(input.shard_index) + "/" + std::to_string(input.shard_count)},
+        {"videos", report.videos},
+        {"resumed", report.resumed},
+        {"sequences", report.sequences},
+        {"frames", report.frames},
+        {"detections", report.detections},
+        {"rejects", report.rejects},
+        {"rejects_by_reason", reasons},
+        {"internal_errors", report.internal_errors},
+        {"stopped", report.stopped},
+        {"refine", options.refine},
+        {"seconds", report.time_s},
+        {"frames_per_second", report.time_s > 0 ? report.frames / report.time_s : 0.0},
+        {"threads", runtime.threads()}});
+    if (report.internal_errors > 0) return kExitInternal;
+    if (report.stopped) {
+      std::fprintf(stderr, "dsag prep: stopped as asked; run again with --resume to go on\n");
+      return kExitOk;
+    }
+    if (report.sequences == 0) {
+      std::fprintf(stderr, "dsag prep: no sequence survived; %s lists every reject\n", out.c_str());
+      return kExitBadInput;
+    }
+    return kExitOk;
+  });
+}
+
+int RunMerge(int argc, char** argv) {
+  CLI::App app("Join dataset files (prep --shard outputs) into one, in name order",
+               "dsag merge OUT IN...");
+  CommonOptions common;
+  std::string out;
+  std::vector<std::string> inputs;
+  AddCommonOptions(&app, &common);
+  app.add_option("out", out, "Output dataset (.h5), written atomically")->required();
+  app.add_option("inputs", inputs, "Input datasets")->required()->check(CLI::ExistingFile);
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    core::Provenance provenance = core::MakeProvenance("", CommandLine(argc, argv), "");
+    const prep::MergeReport report = prep::MergeDatasets(inputs, out, provenance);
+    PrintJson(nlohmann::ordered_json{{"out", out},
+                                     {"inputs", report.inputs},
+                                     {"sequences", report.sequences},
+                                     {"frames", report.frames},
+                                     {"rejects", report.rejects}});
+    return kExitOk;
+  });
+}
+
+}  // namespace dsag::cli

@@ -1,0 +1,772 @@
+#include "prep/pipeline.h"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/kinematics.h"
+#include "core/rest_template.h"
+#include "core/rotation.h"
+#include "core/skeleton.h"
+#include "formats/dataset.h"
+#include "formats/npy.h"
+#include "prep/expose_reader.h"
+#include "prep/vibe_reader.h"
+#include "refine/refiner.h"
+
+namespace dsag::prep {
+namespace {
+
+namespace fs = std::filesystem;
+using core::InputError;
+using core::UsageError;
+
+constexpr char kVibeFile[] = "vibe_output.pkl";
+constexpr char kJournalConfig[] = "journal.yaml";
+
+bool OneOf(const std::string& v, std::initializer_list<const char*> options) {
+  for (const char* o : options)
+    if (v == o) return true;
+  return false;
+}
+
+std::string Fixed(double v, int digits = 1) {
+  if (!std::isfinite(v)) return "n/a";
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+core::Reject MakeReject(std::string name, std::string reason, std::string detail) {
+  return core::Reject{std::move(name), std::move(reason), std::move(detail)};
+}
+
+// The output frame: camera axes turned 180 degrees about x (+y up).
+void ToOutputFrame(const double* in, double* out) {
+  out[0] = in[0];
+  out[1] = -in[1];
+  out[2] = -in[2];
+}
+
+// Row-major 3x3: F * R with F = diag(1, -1, -1).
+void RotateRootToOutputFrame(const double* R, double* out) {
+  for (int c = 0; c < 3; ++c) {
+    out[c] = R[c];
+    out[3 + c] = -R[3 + c];
+    out[6 + c] = -R[6 + c];
+  }
+}
+
+double Median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  return v[mid];
+}
+
+// One actor's motion over frames [first, first + T) from its track.
+struct ActorBuild {
+  core::ActorMotion motion;
+  bool has_fingers = true;
+  int64_t detections = 0;
+};
+
+ActorBuild BuildActor(const core::Skeleton& skeleton, const VideoObservations& obs,
+                      const Track& track, int first, int T, const PrepOptions& options,
+                      const BodyModel* body_model) {
+  const int J = skeleton.num_joints();
+  ActorBuild out;
+  std::vector<double> rotations(static_cast<size_t>(T) * J * 9, 0.0);
+  std::vector<double> rel_joints(static_cast<size_t>(T) * J * 3, 0.0);
+  std::vector<double> root(static_cast<size_t>(T) * 3, 0.0);
+  out.motion.valid.assign(T, 0);
+  bool joints_everywhere = true;
+  std::vector<double> heights;
+  Eigen::Matrix<double, 10, 1> betas = Eigen::Matrix<double, 10, 1>::Zero();
+  for (const int index : track.detections) {
+    const Detection& d = obs.detections[index];
+    const int t = d.frame - first;
+    if (t < 0 || t >= T) continue;
+    out.motion.valid[t] = 1;
+    ++out.detections;
+    out.has_fingers &= d.has_fingers;
+    double* R = &rotations[static_cast<size_t>(t) * J * 9];
+    std::copy(d.rotations.begin(), d.rotations.end(), R);
+    RotateRootToOutputFrame(d.rotations.data(), R);
+    ToOutputFrame(d.root.data(), &root[3 * t]);
+    if (d.joints.size() == static_cast<size_t>(J) * 3) {
+      for (int j = 0; j < J; ++j)
+        ToOutputFrame(&d.joints[3 * j], &rel_joints[(static_cast<size_t>(t) * J + j) * 3]);
+    } else {
+      joints_everywhere = false;
+    }
+    heights.push_back(d.height_m);
+    for (int k = 0; k < 10; ++k) betas[k] += d.betas[k];
+  }
+  if (out.detections > 0) betas /= static_cast<double>(out.detections);
+  // Frames without a detection hold the last observed values (the refiner
+  // fills them; unrefined output keeps valid = 0 there).
+  int last = -1;
+  for (int t = 0; t < T; ++t) {
+    if (out.motion.valid[t]) {
+      last = t;
+      continue;
+    }
+    int from = last;
+    if (from < 0)
+      for (int u = t + 1; u < T; ++u)
+        if (out.motion.valid[u]) {
+          from = u;
+          break;
+        }
+    if (from < 0) continue;
+    std::copy_n(&rotations[static_cast<size_t>(from) * J * 9], J * 9,
+                &rotations[static_cast<size_t>(t) * J * 9]);
+    std::copy_n(&root[3 * from], 3, &root[3 * t]);
+  }
+
+  // The rest skeleton.
+  std::string rest = options.rest_offsets;
+  if (rest == "auto") rest = joints_everywhere ? "posed_joints" : "template";
+  std::vector<double> offsets;
+  if (rest == "posed_joints") {
+    if (!joints_everywhere)
+      throw InputError(obs.source, "joints",
+                       "rest_offsets = posed_joints needs the estimator's joints in every "
+                       "detection; this source has none (use template or body_model)");
+    std::vector<double> global(static_cast<size_t>(T) * J * 9);
+    std::vector<double> fk(static_cast<size_t>(T) * J * 3);
+    const std::vector<double> unit = core::RestOffsets(skeleton);
+    const std::vector<double> zero_root(static_cast<size_t>(T) * 3, 0.0);
+    core::ForwardKinematicsMatrices(skeleton.parents, T, rotations.data(), unit.data(),
+                                    zero_root.data(), fk.data(), global.data());
+    offsets = core::RestOffsetsFromPosedJoints(skeleton, T, rel_joints.data(), global.data(),
+                                               out.motion.valid.data());
+  } else if (rest == "body_model") {
+    if (body_model == nullptr)
+      throw UsageError("rest_offsets = body_model needs --body-model FILE.npz");
+    offsets = RestOffsetsFromBetas(*body_model, betas.data(), 10);
+  } else {
+    const double height = Median(heights);
+    offsets = core::RestOffsets(skeleton, std::isfinite(height) ? height : core::kDefaultHeightM);
+  }
+
+  core::ActorMotion& m = out.motion;
+  m.rest_offsets.assign(offsets.begin(), offsets.end());
+  m.root.assign(root.begin(), root.end());
+  m.rotations_6d.resize(static_cast<size_t>(T) * J * 6);
+  std::vector<double> sixd(static_cast<size_t>(T) * J * 6);
+  core::RotationMatricesToSixd(rotations.data(), static_cast<int64_t>(T) * J, sixd.data());
+  std::copy(sixd.begin(), sixd.end(), m.rotations_6d.begin());
+  m.joints.resize(static_cast<size_t>(T) * J * 3);
+  core::ForwardKinematicsSixd(skeleton.parents, T, m.rotations_6d.data(), m.rest_offsets.data(),
+                              m.root.data(), m.joints.data());
+  return out;
+}
+
+bool ReleaseView(const FilterOptions& f, int camera, int replication) {
+  for (size_t i = 0; i + 1 < f.release_views.size(); i += 2)
+    if (f.release_views[i] == camera && f.release_views[i + 1] == replication) return true;
+  return false;
+}
+
+std::string SafeFileName(const std::string& name) {
+  std::string out;
+  for (const char c : name)
+    out +=
+        (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
+  return out;
+}
+
+// The whole-file dataset skeleton shared by journal entries and the output.
+core::Dataset EmptyDataset(const PrepOptions& options, const core::Skeleton& skeleton,
+                           const core::Provenance& provenance) {
+  core::Dataset d;
+  d.skeleton = skeleton;
+  for (const ActionClass* c : options.classes.Kept()) {
+    d.class_names.push_back(c->name);
+    d.class_source_ids.push_back(c->source_id);
+  }
+  d.provenance = provenance;
+  return d;
+}
+
+void BindTrackerOptions(TrackerOptions* o, formats::ConfigBinder* b, const std::string& prefix) {
+  auto key = [&](const char* k) { return prefix + "." + k; };
+  b->Bind(key("max_center_distance"), &o->max_center_distance, "box heights, one frame unseen");
+  b->Bind(key("center_distance_growth"), &o->center_distance_growth, "per further frame unseen");
+  b->Bind(key("max_size_ratio"), &o->max_size_ratio, "box heights differ at most by this factor");
+  b->Bind(key("max_root_distance_m"), &o->max_root_distance_m, "3D root gate, one frame unseen");
+  b->Bind(key("root_distance_growth_m"), &o->root_distance_growth_m, "per further frame unseen");
+  b->Bind(key("center_weight"), &o->center_weight, "cost per box height of centre distance");
+  b->Bind(key("root_weight"), &o->root_weight, "cost per metre of root distance");
+  b->Bind(key("constant_velocity"), &o->constant_velocity, "predict with a fitted velocity");
+  b->Bind(key("velocity_window"), &o->velocity_window, "detections the velocity is fitted to");
+  b->Bind(key("max_prediction_frames"), &o->max_prediction_frames, "extrapolation limit");
+  b->Bind(key("max_gap_frames"), &o->max_gap_frames, "a track unseen longer ends");
+  b->Bind(key("stitch"), &o->stitch, "join track fragments across longer gaps");
+  b->Bind(key("stitch_max_gap_frames"), &o->stitch_max_gap_frames, "longest gap stitched");
+  b->Bind(key("stitch_window"), &o->stitch_window, "detections averaged at each end");
+  b->Bind(key("stitch_max_root_distance_m"), &o->stitch_max_root_distance_m, "metres");
+  b->Bind(key("stitch_root_distance_growth_m"), &o->stitch_root_distance_growth_m,
+          "metres per frame of gap");
+  b->Bind(key("min_track_frames"), &o->min_track_frames, "shorter tracks are spurious");
+}
+
+void BindOutlierOptions(OutlierOptions* o, formats::ConfigBinder* b, const std::string& prefix) {
+  auto key = [&](const char* k) { return prefix + "." + k; };
+  b->Bind(key("window"), &o->window, "neighbours compared on each side");
+  b->Bind(key("rotation_threshold_deg"), &o->rotation_threshold_deg,
+          "a body joint deviating more is off");
+  b->Bind(key("min_joints"), &o->min_joints, "joints off for an outlier frame");
+  b->Bind(key("root_threshold_m"), &o->root_threshold_m, "or the root off by more");
+}
+
+}  // namespace
+
+std::string FilterOptions::Check() const {
+  if (min_frames < 1) return "filters.min_frames must be >= 1";
+  if (max_gap_frames < 0) return "filters.max_gap_frames must be >= 0";
+  if (!(max_outlier_fraction >= 0 && max_outlier_fraction <= 1))
+    return "filters.max_outlier_fraction must be in [0, 1]";
+  if (!OneOf(front_facing_mode, {"off", "release", "geometric", "both"}))
+    return "filters.front_facing.mode must be off, release, geometric or both, got '" +
+           front_facing_mode + "'";
+  if (release_views.size() % 2 != 0)
+    return "filters.front_facing.release_views must be (camera, replication) pairs";
+  if (!(max_facing_angle_deg > 0 && max_facing_angle_deg <= 180))
+    return "filters.front_facing.max_angle_deg must be in (0, 180]";
+  if (!(contact_min_distance_m >= 0)) return "filters.contact.min_distance_m must be >= 0";
+  if (!(contact_quantile >= 0 && contact_quantile <= 1))
+    return "filters.contact.quantile must be in [0, 1]";
+  return outliers.Check();
+}
+
+void PrepOptions::Bind(formats::ConfigBinder* b) {
+  b->Bind("source", &source, "expose | vibe");
+  b->Bind("fps", &fps, "frame rate of the videos");
+  b->Bind("camera.focal_px", &camera.focal_px, "real camera focal length, pixels");
+  b->Bind("camera.image_width", &camera.image_width, "pixels");
+  b->Bind("camera.image_height", &camera.image_height, "pixels");
+  b->Bind("expose.first_frame_number", &first_frame_number, "number of the first image");
+  b->Bind("splits", &splits, "cross_subject | cross_setup");
+  b->Bind("rest_offsets", &rest_offsets, "auto | posed_joints | template | body_model");
+  BindTrackerOptions(&tracking, b, "tracking");
+  b->Bind("filters.min_frames", &filters.min_frames, "shorter sequences are rejected");
+  b->Bind("filters.max_gap_frames", &filters.max_gap_frames, "longest missing run of an actor");
+  b->Bind("filters.max_outlier_fraction", &filters.max_outlier_fraction,
+          "of an actor's observed frames");
+  BindOutlierOptions(&filters.outliers, b, "filters.outliers");
+  b->Bind("filters.front_facing.mode", &filters.front_facing_mode,
+          "off | release | geometric | both");
+  b->Bind("filters.front_facing.release_views", &filters.release_views,
+          "(camera, replication) pairs kept by the release rule");
+  b->Bind("filters.front_facing.max_angle_deg", &filters.max_facing_angle_deg,
+          "geometric rule: median facing angle at most this");
+  b->Bind("filters.contact.enabled", &filters.contact_enabled, "reject measured body contact");
+  b->Bind("filters.contact.min_distance_m", &filters.contact_min_distance_m,
+          "closer than this is contact");
+  b->Bind("filters.contact.quantile", &filters.contact_quantile,
+          "low quantile over frames of the closest joint pair");
+  b->Bind("refine.enabled", &refine, "refine every sequence (refine/)");
+  b->SetPrefix("refine");
+  refine_options.Bind(b);
+  b->SetPrefix("");
+  b->Bind("classes_select", &classes.select, "keep | all");
+  b->Bind("classes", &class_rows, "id, name, actors, contact, keep, note");
+}
+
+void PrepOptions::Finalize(const std::string& source_name) {
+  classes.Load(class_rows, source_name);
+}
+
+std::string PrepOptions::Check() const {
+  if (!OneOf(source, {"expose", "vibe"}))
+    return "source must be expose or vibe, got '" + source + "'";
+  if (!(fps > 0) || !std::isfinite(fps)) return "fps must be positive";
+  if (std::string e = camera.Check(); !e.empty()) return e;
+  for (const std::string& s : splits)
+    if (!OneOf(s, {"cross_subject", "cross_setup"}))
+      return "splits: unknown split '" + s + "' (cross_subject | cross_setup)";
+  if (!OneOf(rest_offsets, {"auto", "posed_joints", "template", "body_model"}))
+    return "rest_offsets must be auto, posed_joints, template or body_model, got '" + rest_offsets +
+           "'";
+  if (rest_offsets == "body_model" && body_model.empty())
+    return "rest_offsets = body_model needs --body-model FILE.npz";
+  if (std::string e = tracking.Check(); !e.empty()) return "tracking: " + e;
+  if (std::string e = filters.Check(); !e.empty()) return e;
+  if (std::string e = refine_options.Check(); !e.empty()) return "refine: " + e;
+  if (classes.classes.empty()) return "classes: the class table is empty (give --config)";
+  return classes.Check();
+}
+
+std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& options) {
+  std::error_code ec;
+  if (!fs::is_directory(input.root, ec))
+    throw UsageError("prep: --in " + input.root + " is not a folder");
+  if (input.shard_count < 1 || input.shard_index < 1 || input.shard_index > input.shard_count)
+    throw UsageError("prep: --shard K/N needs 1 <= K <= N");
+  std::set<std::string> folders;
+  for (const auto& entry : fs::directory_iterator(input.root, ec))
+    if (entry.is_directory()) folders.insert(entry.path().filename().string());
+  if (ec) throw InputError(input.root, "", "cannot list the folder: " + ec.message());
+
+  std::vector<VideoJob> jobs;
+  auto set_class = [&](VideoJob* job, int source_id, const std::string& class_name) {
+    int label = -2;
+    if (source_id >= 0) {
+      job->source_id = source_id;
+      label = options.classes.LabelOf(source_id);
+    } else {
+      label = options.classes.LabelOfName(class_name);
+      for (const auto& c : options.classes.classes)
+        if (c.name == class_name) job->source_id = c.source_id;
+    }
+    const std::string what =
+        source_id >= 0 ? "class id " + std::to_string(source_id) : "class '" + class_name + "'";
+    if (label == -2) {
+      job->rejects.push_back(MakeReject(job->name, "unknown_class",
+                                        what + " is not in the class table of the config"));
+    } else if (label == -1) {
+      job->rejects.push_back(
+          MakeReject(job->name, "class_not_kept", what + " is not kept by the config"));
+    } else {
+      job->label = label;
+      job->actors = options.classes.Find(job->source_id)->actors;
+    }
+  };
+
+  if (input.manifest.empty()) {
+    for (const std::string& folder : folders) {
+      VideoJob job;
+      job.folder = (fs::path(input.root) / folder).string();
+      job.name = folder;
+      const auto ntu = ParseNtuName(folder);
+      if (!ntu) {
+        job.rejects.push_back(MakeReject(folder, "bad_name",
+                                         "folder name is not an NTU name SsssCcccPpppRrrrAaaa "
+                                         "(give --manifest for other datasets)"));
+      } else {
+        job.name = folder.substr(0, 20);
+        job.setup = ntu->setup, job.camera = ntu->camera, job.performer = ntu->performer,
+        job.replication = ntu->replication;
+        job.splits = NtuSplits(job.setup, job.performer, options.splits);
+        set_class(&job, ntu->action, "");
+      }
+      jobs.push_back(std::move(job));
+    }
+  } else {
+    const std::vector<ManifestEntry> entries = ReadManifest(input.manifest);
+    std::set<std::string> listed;
+    for (const ManifestEntry& e : entries) {
+      listed.insert(e.folder);
+      VideoJob job;
+      job.folder = (fs::path(input.root) / e.folder).string();
+      job.name = e.name;
+      job.setup = e.setup, job.camera = e.camera, job.performer = e.performer,
+      job.replication = e.replication;
+      job.splits = NtuSplits(job.setup, job.performer, options.splits);
+      for (const auto& [split, value] : e.splits) job.splits[split] = value;
+      if (!folders.count(e.folder))
+        job.rejects.push_back(MakeReject(e.name, "missing_video",
+                                         "manifest line " + std::to_string(e.line) +
+                                             " names folder '" + e.folder + "', not found in " +
+                                             input.root));
+      else
+        set_class(&job, e.source_id, e.class_name);
+      jobs.push_back(std::move(job));
+    }
+    for (const std::string& folder : folders)
+      if (!listed.count(folder)) {
+        VideoJob job;
+        job.folder = (fs::path(input.root) / folder).string();
+        job.name = folder;
+        job.rejects.push_back(
+            MakeReject(folder, "not_in_manifest", "folder is not listed in " + input.manifest));
+        jobs.push_back(std::move(job));
+      }
+  }
+  std::stable_sort(jobs.begin(), jobs.end(),
+                   [](const VideoJob& a, const VideoJob& b) { return a.name < b.name; });
+  for (size_t i = 1; i < jobs.size(); ++i)
+    if (jobs[i].name == jobs[i - 1].name && jobs[i].rejects.empty() && jobs[i - 1].rejects.empty())
+      jobs[i].rejects.push_back(MakeReject(
+          jobs[i].name, "duplicate_name",
+          "folder " + jobs[i].folder + " gives the same sequence name as " + jobs[i - 1].folder));
+  std::vector<VideoJob> shard;
+  for (size_t i = 0; i < jobs.size(); ++i)
+    if (static_cast<int>(i % input.shard_count) == input.shard_index - 1)
+      shard.push_back(std::move(jobs[i]));
+  return shard;
+}
+
+VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
+                         const core::Skeleton& skeleton, const BodyModel* body_model) {
+  VideoResult result;
+  if (!job.rejects.empty()) {
+    result.rejects = job.rejects;
+    return result;
+  }
+  auto reject = [&](const std::string& reason, const std::string& detail) {
+    result.rejects.push_back(MakeReject(job.name, reason, detail));
+    return result;
+  };
+  try {
+    VideoObservations obs;
+    try {
+      if (options.source == "expose") {
+        ExposeReadOptions read;
+        read.camera = options.camera;
+        read.first_frame_number = options.first_frame_number;
+        obs = ReadExposeVideo(job.folder, job.name, read);
+      } else {
+        VibeReadOptions read;
+        read.camera = options.camera;
+        const std::string pkl = (fs::path(job.folder) / kVibeFile).string();
+        std::error_code ec;
+        if (!fs::exists(pkl, ec))
+          return reject("empty_video", "no " + std::string(kVibeFile) + " in " + job.folder);
+        obs = ReadVibeVideo(pkl, job.name, read);
+      }
+    } catch (const InputError& e) {
+      std::error_code ec;
+      const bool empty = fs::is_directory(job.folder, ec) && fs::is_empty(job.folder, ec);
+      return reject(empty ? "empty_video" : "bad_input", e.what());
+    }
+    for (const ObservationProblem& p : obs.problems)
+      result.rejects.push_back(MakeReject(job.name + "/" + p.item, p.reason, p.detail));
+    result.detections = static_cast<int64_t>(obs.detections.size());
+    if (obs.detections.empty())
+      return reject("empty_video",
+                    "no usable detection in " + std::to_string(obs.files) + " estimator file(s)");
+
+    // People -> tracks -> the class's actors, in the documented order.
+    const std::vector<Track> tracks = TrackDetections(obs, options.tracking);
+    const ActorSelection selection = SelectActors(tracks, obs, job.actors, options.tracking);
+    if (static_cast<int>(selection.actors.size()) < job.actors)
+      return reject("missing_actor", "the class has " + std::to_string(job.actors) + " actor(s); " +
+                                         std::to_string(selection.actors.size()) +
+                                         " usable track(s) found among " +
+                                         std::to_string(tracks.size()));
+    int first = std::numeric_limits<int>::max(), last = -1;
+    for (const int a : selection.actors) {
+      first = std::min(first, tracks[a].first_frame);
+      last = std::max(last, tracks[a].last_frame);
+    }
+    const int T = last - first + 1;
+
+    core::Sequence seq;
+    seq.name = job.name;
+    seq.label = job.label;
+    seq.num_frames = T;
+    seq.fps = options.fps;
+    seq.setup = job.setup, seq.camera = job.camera, seq.performer = job.performer,
+    seq.replication = job.replication;
+    seq.splits = job.splits;
+    bool fingers = true;
+    int64_t used = 0;
+    for (const int a : selection.actors) {
+      ActorBuild b = BuildActor(skeleton, obs, tracks[a], first, T, options, body_model);
+      fingers &= b.has_fingers;
+      used += b.detections;
+      seq.actors.push_back(std::move(b.motion));
+    }
+
+    // Measurements, each stored, then the thresholds.
+    const FilterOptions& f = options.filters;
+    auto& col = seq.columns;
+    col["filter_detections"] = static_cast<double>(result.detections);
+    col["filter_actor_detections"] = static_cast<double>(used);
+    col["filter_tracks"] = static_cast<double>(tracks.size());
+    col["filter_dropped_tracks"] = static_cast<double>(selection.dropped.size());
+    col["filter_no_fingers"] = fingers ? 0.0 : 1.0;
+    col["filter_start_frame"] = first;
+    int gap = 0;
+    double outliers = 0, facing = std::numeric_limits<double>::quiet_NaN();
+    for (const core::ActorMotion& m : seq.actors) {
+      gap = std::max(gap, LongestGapFrames(m));
+      outliers = std::max(outliers, OutlierFraction(skeleton, m, f.outliers));
+      const double angle = FacingAngleDeg(skeleton, m);
+      if (std::isfinite(angle) && !(angle >= facing)) facing = angle;
+    }
+    col["filter_longest_gap_frames"] = gap;
+    col["filter_outlier_fraction"] = outliers;
+    col["filter_facing_angle_deg"] = facing;
+    const bool release = ReleaseView(f, job.camera, job.replication);
+    col["filter_release_view"] = release ? 1.0 : 0.0;
+    double distance = std::numeric_limits<double>::quiet_NaN();
+    if (seq.actors.size() == 2)
+      distance = MinActorDistanceM(seq.actors[0], seq.actors[1], skeleton.num_joints(),
+                                   f.contact_quantile);
+    col["filter_min_actor_distance_m"] = distance;
+    // A NaN column is "not measured"; the validator accepts NaN only as that.
+    for (auto it = col.begin(); it != col.end();)
+      it = std::isfinite(it->second) ? std::next(it) : col.erase(it);
+
+    const std::string measured =
+        "frames " + std::to_string(T) + ", longest gap " + std::to_string(gap) +
+        ", outlier fraction " + Fixed(outliers, 3) + ", facing angle " + Fixed(facing) +
+        " deg, camera " + std::to_string(job.camera) + " replication " +
+        std::to_string(job.replication) +
+        (seq.actors.size() == 2 ? ", actor distance " + Fixed(distance, 3) + " m" : "");
+    if (T < f.min_frames)
+      return reject("too_short", "fewer than " + std::to_string(f.min_frames) +
+                                     " frames; measured: " + measured);
+    if (gap > f.max_gap_frames)
+      return reject("gap", "an actor is missing more than " + std::to_string(f.max_gap_frames) +
+                               " frames in a row; measured: " + measured);
+    if (outliers > f.max_outlier_fraction)
+      return reject("low_quality", "outlier fraction above " + Fixed(f.max_outlier_fraction, 3) +
+                                       "; measured: " + measured);
+    const bool check_release = f.front_facing_mode == "release" || f.front_facing_mode == "both";
+    const bool check_angle = f.front_facing_mode == "geometric" || f.front_facing_mode == "both";
+    if (check_release && !release)
+      return reject(
+          "not_front_facing",
+          "(camera, replication) is not a front view of the release rule; measured: " + measured);
+    if (check_angle && !(facing <= f.max_facing_angle_deg))
+      return reject("not_front_facing", "facing angle above " + Fixed(f.max_facing_angle_deg) +
+                                            " deg; measured: " + measured);
+    if (f.contact_enabled && seq.actors.size() == 2 && distance < f.contact_min_distance_m)
+      return reject("contact", "actors closer than " + Fixed(f.contact_min_distance_m, 3) +
+                                   " m (body contact); measured: " + measured);
+
+    if (options.refine) {
+      refine::RefineOptions r = options.refine_options;
+      if (!fingers) r.fingers = "keep";  // No finger estimate: nothing to refine.
+      const refine::SequenceSummary s = refine::RefineSequence(skeleton, &seq, r);
+      if (s.rejected) return reject("refine_failed", s.reject_detail);
+    }
+    result.sequences.push_back(std::move(seq));
+  } catch (const InputError& e) {
+    return reject("bad_input", e.what());
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::exception& e) {
+    result.internal_error = true;
+    return reject("internal_error", e.what());
+  }
+  return result;
+}
+
+namespace {
+
+// The journal of a run: one dataset file per finished video.
+class Journal {
+ public:
+  Journal(std::string dir, std::string identity) : dir_(std::move(dir)), id_(std::move(identity)) {}
+
+  // Creates (or, with resume, checks) the folder.
+  void Open(bool resume) {
+    std::error_code ec;
+    const std::string marker = (fs::path(dir_) / kJournalConfig).string();
+    if (resume && fs::exists(marker, ec)) {
+      std::ifstream in(marker);
+      std::stringstream text;
+      text << in.rdbuf();
+      if (text.str() != id_)
+        throw UsageError("prep --resume: the journal " + dir_ +
+                         " was made with another configuration or input; run without --resume "
+                         "to start over");
+      return;
+    }
+    fs::remove_all(dir_, ec);
+    fs::create_directories(dir_, ec);
+    if (ec) throw InputError(dir_, "", "cannot create the journal folder: " + ec.message());
+    formats::WriteFileAtomic(marker, reinterpret_cast<const uint8_t*>(id_.data()), id_.size());
+  }
+
+  std::string EntryPath(const VideoJob& job) const {
+    return (fs::path(dir_) / (SafeFileName(job.name) + ".h5")).string();
+  }
+  bool Has(const VideoJob& job) const {
+    std::error_code ec;
+    return fs::exists(EntryPath(job), ec);
+  }
+  void Remove() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_, id_;
+};
+
+}  // namespace
+
+PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std::string& out,
+                   bool resume, const core::Provenance& provenance, core::ProgressBar* progress) {
+  const auto start = std::chrono::steady_clock::now();
+  if (const std::string e = options.Check(); !e.empty()) throw UsageError("prep options: " + e);
+  const core::Skeleton skeleton = core::SkeletonFromId("smplh52");
+  std::optional<BodyModel> body_model;
+  if (!options.body_model.empty()) body_model = LoadBodyModel(options.body_model);
+
+  const std::vector<VideoJob> jobs = ListVideos(input, options);
+  PrepReport report;
+  report.videos = static_cast<int64_t>(jobs.size());
+  // What makes results comparable: config, input and shard.
+  const std::string identity =
+      "config: |\n" + provenance.config_yaml + "\ninput: " + fs::absolute(input.root).string() +
+      "\nmanifest: " + input.manifest + "\nshard: " + std::to_string(input.shard_index) + "/" +
+      std::to_string(input.shard_count) + "\n";
+  Journal journal(out + ".journal", identity);
+  journal.Open(resume);
+
+  core::Provenance entry_provenance;
+  entry_provenance.source = options.source;
+  std::vector<size_t> pending;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (resume && journal.Has(jobs[i])) {
+      ++report.resumed;
+      if (progress) progress->Increment();
+    } else {
+      pending.push_back(i);
+    }
+  }
+  if (input.stop_after >= 0 && static_cast<int64_t>(pending.size()) > input.stop_after) {
+    pending.resize(static_cast<size_t>(input.stop_after));
+    report.stopped = true;
+  }
+  std::atomic<int64_t> internal_errors{0};
+  std::exception_ptr usage_error;
+  std::mutex usage_mutex;
+  tbb::parallel_for(size_t{0}, pending.size(), [&](size_t k) {
+    const VideoJob& job = jobs[pending[k]];
+    try {
+      VideoResult r = ProcessVideo(job, options, skeleton, body_model ? &*body_model : nullptr);
+      if (r.internal_error) ++internal_errors;
+      core::Dataset entry = EmptyDataset(options, skeleton, entry_provenance);
+      entry.sequences = std::move(r.sequences);
+      entry.rejects = std::move(r.rejects);
+      if (progress) progress->IncrementExtra(static_cast<int64_t>(entry.rejects.size()));
+      formats::WriteDataset(journal.EntryPath(job), entry);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(usage_mutex);
+      if (!usage_error) usage_error = std::current_exception();
+    }
+    if (progress) progress->Increment();
+  });
+  if (usage_error) std::rethrow_exception(usage_error);
+  if (report.stopped) {
+    report.internal_errors = internal_errors.load();
+    report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return report;
+  }
+
+  // Assemble: metadata of every entry in name order, then stream the frames.
+  core::Dataset meta = EmptyDataset(options, skeleton, provenance);
+  std::vector<std::pair<size_t, int64_t>> where;  // (job, index in its entry)
+  std::vector<std::string> entry_paths(jobs.size());
+  bool rotations = false;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    entry_paths[i] = journal.EntryPath(jobs[i]);
+    const formats::DatasetReader reader(entry_paths[i]);
+    for (const core::Reject& r : reader.rejects()) {
+      meta.rejects.push_back(r);
+      ++report.rejects_by_reason[r.reason];
+      if (r.reason == "internal_error" && resume) ++internal_errors;
+    }
+    for (int64_t s = 0; s < reader.num_sequences(); ++s) {
+      meta.sequences.push_back(reader.metadata()[s]);
+      where.emplace_back(i, s);
+      report.frames += reader.metadata()[s].num_frames;
+      const auto det = reader.metadata()[s].columns.find("filter_detections");
+      if (det != reader.metadata()[s].columns.end())
+        report.detections += static_cast<int64_t>(det->second);
+    }
+    rotations |= reader.has_rotations();
+  }
+  std::stable_sort(meta.rejects.begin(), meta.rejects.end(),
+                   [](const core::Reject& a, const core::Reject& b) { return a.name < b.name; });
+  report.sequences = static_cast<int64_t>(meta.sequences.size());
+  report.rejects = static_cast<int64_t>(meta.rejects.size());
+  report.internal_errors = internal_errors.load();
+  core::Sequence current;
+  formats::WriteDatasetStreaming(out, meta, rotations, [&](int64_t i) -> const core::Sequence& {
+    const auto [job, index] = where[static_cast<size_t>(i)];
+    current = formats::DatasetReader(entry_paths[job]).ReadSequence(index);
+    return current;
+  });
+  journal.Remove();
+  report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+MergeReport MergeDatasets(const std::vector<std::string>& inputs, const std::string& out,
+                          core::Provenance provenance) {
+  if (inputs.empty()) throw UsageError("merge: no input");
+  std::vector<formats::DatasetReader> readers;
+  for (const std::string& path : inputs) readers.emplace_back(path);
+  const formats::DatasetReader& first = readers.front();
+  for (size_t i = 1; i < readers.size(); ++i) {
+    const formats::DatasetReader& r = readers[i];
+    auto differ = [&](const std::string& field, const std::string& what) {
+      throw InputError(r.path(), field, what + " differs from " + first.path() + "'s");
+    };
+    if (r.skeleton().Id() != first.skeleton().Id()) differ("/skeleton", "the skeleton");
+    if (r.class_names() != first.class_names() || r.class_source_ids() != first.class_source_ids())
+      differ("/classes", "the class table");
+    if (r.provenance().source != first.provenance().source) differ("source", "the source");
+    if (r.provenance().config_yaml != first.provenance().config_yaml)
+      differ("config", "the configuration");
+    if (r.has_rotations() != first.has_rotations()) differ("/frames/rotations_6d", "rotations");
+  }
+  core::Dataset meta;
+  meta.skeleton = first.skeleton();
+  meta.class_names = first.class_names();
+  meta.class_source_ids = first.class_source_ids();
+  provenance.source = first.provenance().source;
+  provenance.config_yaml = first.provenance().config_yaml;
+  meta.provenance = provenance;
+  std::vector<std::pair<size_t, int64_t>> where;
+  for (size_t i = 0; i < readers.size(); ++i) {
+    for (int64_t s = 0; s < readers[i].num_sequences(); ++s) where.emplace_back(i, s);
+    for (const core::Reject& r : readers[i].rejects()) meta.rejects.push_back(r);
+  }
+  std::stable_sort(where.begin(), where.end(), [&](const auto& a, const auto& b) {
+    return readers[a.first].metadata()[a.second].name < readers[b.first].metadata()[b.second].name;
+  });
+  MergeReport report;
+  report.inputs = static_cast<int64_t>(inputs.size());
+  for (size_t k = 0; k < where.size(); ++k) {
+    const core::Sequence& s = readers[where[k].first].metadata()[where[k].second];
+    if (k > 0 && s.name == readers[where[k - 1].first].metadata()[where[k - 1].second].name)
+      throw InputError(
+          readers[where[k].first].path(), "/sequences/name",
+          "sequence '" + s.name + "' is also in " + readers[where[k - 1].first].path());
+    meta.sequences.push_back(s);
+    report.frames += s.num_frames;
+  }
+  std::stable_sort(meta.rejects.begin(), meta.rejects.end(),
+                   [](const core::Reject& a, const core::Reject& b) { return a.name < b.name; });
+  report.sequences = static_cast<int64_t>(meta.sequences.size());
+  report.rejects = static_cast<int64_t>(meta.rejects.size());
+  core::Sequence current;
+  formats::WriteDatasetStreaming(out, meta, first.has_rotations(),
+                                 [&](int64_t i) -> const core::Sequence& {
+                                   const auto [r, index] = where[static_cast<size_t>(i)];
+                                   current = readers[r].ReadSequence(index);
+                                   return current;
+                                 });
+  return report;
+}
+
+}  // namespace dsag::prep
