@@ -376,16 +376,6 @@ bool ShapeProduct(const std::vector<int64_t>& shape, uint64_t* count) {
   return true;
 }
 
-std::string ShapeRepr(const std::vector<int64_t>& shape) {
-  std::string out = "(";
-  for (size_t i = 0; i < shape.size(); ++i) {
-    if (i > 0) out += ", ";
-    out += std::to_string(shape[i]);
-  }
-  if (shape.size() == 1) out += ",";
-  return out + ")";
-}
-
 // The raw header dict: NumPy's keys and value types checked, descr unresolved.
 struct RawHeader {
   int major_version = 1;
@@ -711,6 +701,16 @@ std::string MemberSource(const std::string& source, const ZipEntry& e) {
 }
 
 }  // namespace
+
+std::string ShapeRepr(const std::vector<int64_t>& shape) {
+  std::string out = "(";
+  for (size_t i = 0; i < shape.size(); ++i) {
+    if (i > 0) out += ", ";
+    out += shape[i] < 0 ? std::string("N") : std::to_string(shape[i]);
+  }
+  if (shape.size() == 1) out += ",";
+  return out + ")";
+}
 
 // --- NpyArray ---
 

@@ -64,6 +64,16 @@ struct NpyHeader {
 // Checks magic, version, header dict and that the data fits in `size` bytes.
 // Object ('|O') and structured dtypes throw InputError: they need unpickling
 // or field layouts this reader does not support.
+// A number type (float, integer or bool), as opposed to strings.
+inline bool IsNumericDType(DType d) {
+  return d == DType::kFloat32 || d == DType::kFloat64 || d == DType::kInt32 || d == DType::kInt64 ||
+         d == DType::kUInt8 || d == DType::kBool;
+}
+
+// NumPy's repr of a shape, for messages: "()", "(3,)", "(2, 3)"; a negative
+// length (a wildcard of an expected shape) prints as N: "(N, 72)".
+std::string ShapeRepr(const std::vector<int64_t>& shape);
+
 NpyHeader ParseNpyHeader(const uint8_t* bytes, size_t size, const std::string& source);
 NpyArray ParseNpy(const uint8_t* bytes, size_t size, const std::string& source);
 NpyArray ReadNpy(const std::string& path);

@@ -62,16 +62,6 @@ std::string DescrName(DType dtype, size_t itemsize) {
   return "?";
 }
 
-std::string ShapeText(const std::vector<int64_t>& shape) {
-  std::string out = "(";
-  for (size_t i = 0; i < shape.size(); ++i) {
-    if (i > 0) out += ", ";
-    out += shape[i] < 0 ? std::string("N") : std::to_string(shape[i]);
-  }
-  if (shape.size() == 1) out += ",";
-  return out + ")";
-}
-
 bool SameArray(const NpyArray& a, const NpyArray& b) {
   return a.dtype == b.dtype && a.itemsize == b.itemsize && a.shape == b.shape &&
          a.fortran_order == b.fortran_order && a.data == b.data;
@@ -259,7 +249,7 @@ std::string UnpickledValue::Describe() const {
       return "dict of " + std::to_string(rep_->keys.size());
     case Kind::kArray:
       return "ndarray " + DescrName(rep_->array->dtype, rep_->array->itemsize) + " " +
-             ShapeText(rep_->array->shape);
+             ShapeRepr(rep_->array->shape);
   }
   return "?";
 }
@@ -445,7 +435,7 @@ const NpyArray& UnpickledRef::Array(const std::vector<int64_t>& shape) const {
   bool match = a.shape.size() == shape.size();
   for (size_t i = 0; match && i < shape.size(); ++i) match = shape[i] < 0 || shape[i] == a.shape[i];
   if (!match)
-    Fail("expected an ndarray of shape " + ShapeText(shape) + ", found " + value_.Describe());
+    Fail("expected an ndarray of shape " + ShapeRepr(shape) + ", found " + value_.Describe());
   return a;
 }
 
@@ -870,7 +860,7 @@ class Machine {
         return "dict of " + std::to_string(containers_[n.ref].keys.size());
       case NodeKind::kArray:
         return "ndarray " + DescrName(arrays_[n.ref].dtype, arrays_[n.ref].itemsize) + " " +
-               ShapeText(arrays_[n.ref].shape);
+               ShapeRepr(arrays_[n.ref].shape);
       case NodeKind::kGlobal:
         return "global " + GlobalName(static_cast<Global>(n.value));
       case NodeKind::kDtype:
@@ -998,10 +988,10 @@ class Machine {
     uint64_t count = 1;
     for (int64_t d : shape)
       if (__builtin_mul_overflow(count, static_cast<uint64_t>(d), &count))
-        Fail("array shape " + ShapeText(shape) + " overflows 64 bits");
+        Fail("array shape " + ShapeRepr(shape) + " overflows 64 bits");
     uint64_t bytes = 0;
     if (__builtin_mul_overflow(count, static_cast<uint64_t>(dtype.itemsize), &bytes))
-      Fail("array shape " + ShapeText(shape) + " of " + dtype.descr + " overflows 64 bits");
+      Fail("array shape " + ShapeRepr(shape) + " of " + dtype.descr + " overflows 64 bits");
     return bytes;
   }
 
@@ -1148,7 +1138,7 @@ class Machine {
         const std::string& order = StringOf(items[3], "an array order");
         if (order != "C" && order != "F") Fail("expected order 'C' or 'F', found " + Quote(order));
         if (ByteCount(shape, dtype) != buffer.size())
-          Fail("array " + ShapeText(shape) + " of " + Quote(dtype.descr) + " needs " +
+          Fail("array " + ShapeRepr(shape) + " of " + Quote(dtype.descr) + " needs " +
                std::to_string(ByteCount(shape, dtype)) + " bytes, the buffer has " +
                std::to_string(buffer.size()));
         const uint8_t* p = reinterpret_cast<const uint8_t*>(buffer.data());
@@ -1210,7 +1200,7 @@ class Machine {
     const std::string& raw = BytesOf(items[3], "the ndarray data");
     const uint64_t n = ByteCount(shape, dtype);
     if (n != raw.size())
-      Fail("array " + ShapeText(shape) + " of " + Quote(dtype.descr) + " needs " +
+      Fail("array " + ShapeRepr(shape) + " of " + Quote(dtype.descr) + " needs " +
            std::to_string(n) + " bytes, found " + std::to_string(raw.size()));
     const uint8_t* p = reinterpret_cast<const uint8_t*>(raw.data());
     const uint32_t ref = AddArray(MakeArray(dtype, std::move(shape), fortran, p, raw.size()));
@@ -1277,7 +1267,7 @@ class Machine {
     }
     const uint64_t n = ByteCount(shape, dtype);
     if (n > size_ - pos_)
-      Fail("array " + ShapeText(shape) + " of " + Quote(dtype.descr) + " needs " +
+      Fail("array " + ShapeRepr(shape) + " of " + Quote(dtype.descr) + " needs " +
            std::to_string(n) + " bytes, " + std::to_string(size_ - pos_) + " left");
     const uint8_t* p = Read(n);
     const uint32_t ref = AddArray(MakeArray(dtype, std::move(shape), fortran, p, n));

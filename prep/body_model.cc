@@ -24,16 +24,6 @@ using formats::NpyArray;
 constexpr int64_t kMaxVertices = 1000000;
 constexpr int64_t kMaxShapes = 10000;
 
-std::string ShapeText(const std::vector<int64_t>& shape) {
-  std::string s = "(";
-  for (size_t i = 0; i < shape.size(); ++i) {
-    if (i > 0) s += ", ";
-    s += std::to_string(shape[i]);
-  }
-  if (shape.size() == 1) s += ",";
-  return s + ")";
-}
-
 // True when the member `key` holds an object array (its .npy header says
 // descr '|O').
 bool IsObjectMember(const std::vector<uint8_t>& bytes, const std::string& source,
@@ -72,7 +62,7 @@ NpyArray Member(const std::vector<uint8_t>& bytes, const std::string& source,
                      "expected a numeric array of rank " + std::to_string(rank) + ", found " +
                          (a.dtype == DType::kUnicode || a.dtype == DType::kBytes
                               ? std::string("a string array")
-                              : "shape " + ShapeText(a.shape)));
+                              : "shape " + formats::ShapeRepr(a.shape)));
   }
   return a;
 }
@@ -110,21 +100,21 @@ BodyModel LoadBodyModel(const std::string& npz_path) {
   if (vt.shape[1] != 3 || vt.shape[0] < 1 || vt.shape[0] > kMaxVertices) {
     throw InputError(npz_path, "v_template",
                      "expected shape (V, 3) with 1 <= V <= " + std::to_string(kMaxVertices) +
-                         ", found " + ShapeText(vt.shape));
+                         ", found " + formats::ShapeRepr(vt.shape));
   }
   const int64_t V = vt.shape[0];
   const NpyArray sd = Member(bytes, npz_path, "shapedirs", 3);
   if (sd.shape[0] != V || sd.shape[1] != 3 || sd.shape[2] < 1 || sd.shape[2] > kMaxShapes) {
     throw InputError(npz_path, "shapedirs",
                      "expected shape (" + std::to_string(V) + ", 3, S) with 1 <= S <= " +
-                         std::to_string(kMaxShapes) + ", found " + ShapeText(sd.shape));
+                         std::to_string(kMaxShapes) + ", found " + formats::ShapeRepr(sd.shape));
   }
   const NpyArray kt = Member(bytes, npz_path, "kintree_table", 2);
   if (kt.shape[0] != 2 || ExpectedParents(static_cast<int>(kt.shape[1])).empty()) {
     throw InputError(npz_path, "kintree_table",
                      "expected shape (2, K) with K = 55 (SMPL-X), 52 (SMPL-H) or 24 (SMPL), "
                      "found " +
-                         ShapeText(kt.shape));
+                         formats::ShapeRepr(kt.shape));
   }
   const int K = static_cast<int>(kt.shape[1]);
   const NpyArray jr = Member(bytes, npz_path, "J_regressor", 2);
@@ -132,7 +122,7 @@ BodyModel LoadBodyModel(const std::string& npz_path) {
     throw InputError(npz_path, "J_regressor",
                      "expected shape (" + std::to_string(K) + ", " + std::to_string(V) +
                          ") (K joints of kintree_table, V vertices of v_template), found " +
-                         ShapeText(jr.shape));
+                         formats::ShapeRepr(jr.shape));
   }
 
   // kintree_table: row 0 parents (the root's is -1 or 2^32 - 1, as SMPL-X

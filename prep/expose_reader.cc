@@ -39,21 +39,6 @@ class ExposeError : public InputError {
   std::string reason_;
 };
 
-std::string ShapeText(const std::vector<int64_t>& shape) {
-  std::string s = "(";
-  for (size_t i = 0; i < shape.size(); ++i) {
-    if (i > 0) s += ", ";
-    s += std::to_string(shape[i]);
-  }
-  if (shape.size() == 1) s += ",";
-  return s + ")";
-}
-
-bool IsNumeric(DType d) {
-  return d == DType::kFloat32 || d == DType::kFloat64 || d == DType::kInt32 || d == DType::kInt64 ||
-         d == DType::kUInt8 || d == DType::kBool;
-}
-
 // The members of one archive, read from the bytes read once.
 class ParamsFile {
  public:
@@ -70,11 +55,12 @@ class ParamsFile {
   std::vector<double> Get(const std::string& key, const std::vector<int64_t>& shape,
                           std::vector<int64_t>* found_shape = nullptr) const {
     if (!Has(key)) {
-      throw ExposeError("missing_key", source_, key,
-                        "missing key '" + key + "' (expected shape " + ShapeText(shape) + ")");
+      throw ExposeError(
+          "missing_key", source_, key,
+          "missing key '" + key + "' (expected shape " + formats::ShapeRepr(shape) + ")");
     }
     NpyArray a = formats::ParseNpzMember(bytes_, size_, source_, key);
-    if (!IsNumeric(a.dtype)) {
+    if (!formats::IsNumericDType(a.dtype)) {
       throw ExposeError("bad_shape", source_, key,
                         "expected a numeric array, found a string array");
     }
@@ -83,8 +69,9 @@ class ParamsFile {
     for (size_t i = 0; ok && i < shape.size(); ++i)
       ok = shape[i] < 0 ? a.shape[i] >= 1 : a.shape[i] == shape[i];
     if (!ok) {
-      throw ExposeError("bad_shape", source_, key,
-                        "expected shape " + ShapeText(shape) + ", found " + ShapeText(a.shape));
+      throw ExposeError(
+          "bad_shape", source_, key,
+          "expected shape " + formats::ShapeRepr(shape) + ", found " + formats::ShapeRepr(a.shape));
     }
     if (found_shape != nullptr) *found_shape = a.shape;
     std::vector<double> v = a.ToDouble();

@@ -54,21 +54,6 @@ double TemplateLimbSum() {
   return kSum;
 }
 
-std::string ShapeText(const std::vector<int64_t>& shape) {
-  std::string s = "(";
-  for (size_t i = 0; i < shape.size(); ++i) {
-    if (i > 0) s += ", ";
-    s += std::to_string(shape[i]);
-  }
-  if (shape.size() == 1) s += ",";
-  return s + ")";
-}
-
-bool IsNumeric(DType d) {
-  return d == DType::kFloat32 || d == DType::kFloat64 || d == DType::kInt32 || d == DType::kInt64 ||
-         d == DType::kUInt8 || d == DType::kBool;
-}
-
 // One array of a track, checked; `rows` is N (the first dimension), -1 when
 // not known yet.
 const NpyArray& TrackArray(const UnpickledRef& track, const std::string& key,
@@ -77,19 +62,20 @@ const NpyArray& TrackArray(const UnpickledRef& track, const std::string& key,
     throw TrackError{"missing_key", where + ": missing key '" + key +
                                         "' (expected an array of "
                                         "shape " +
-                                        ShapeText(shape) + ")"};
+                                        formats::ShapeRepr(shape) + ")"};
   }
   const UnpickledRef ref = track.Key(key);
   if (ref.kind() != formats::UnpickledValue::Kind::kArray) {
     throw TrackError{"bad_shape", where + "['" + key + "']: expected an ndarray of shape " +
-                                      ShapeText(shape) + ", found " + ref.value().Describe()};
+                                      formats::ShapeRepr(shape) + ", found " +
+                                      ref.value().Describe()};
   }
   const NpyArray& a = ref.Array();
-  bool ok = a.shape.size() == shape.size() && IsNumeric(a.dtype);
+  bool ok = a.shape.size() == shape.size() && formats::IsNumericDType(a.dtype);
   for (size_t i = 0; ok && i < shape.size(); ++i) ok = shape[i] < 0 || a.shape[i] == shape[i];
   if (!ok) {
     throw TrackError{"bad_shape", where + "['" + key + "']: expected a numeric array of shape " +
-                                      ShapeText(shape) + " (N = any), found " +
+                                      formats::ShapeRepr(shape) + " (N = any), found " +
                                       ref.value().Describe()};
   }
   return a;
@@ -121,9 +107,10 @@ std::vector<Detection> ReadTrack(const UnpickledRef& track, int64_t id, const st
     for (size_t i = 0; i < w.shape.size(); ++i) {
       if (a.shape[i] != w.shape[i]) {
         throw TrackError{"bad_shape",
-                         where + "['" + w.key + "']: expected shape " + ShapeText(w.shape) +
+                         where + "['" + w.key + "']: expected shape " +
+                             formats::ShapeRepr(w.shape) +
                              (i == 0 ? " (N = " + std::to_string(n) + " rows, as in 'pose')" : "") +
-                             ", found " + ShapeText(a.shape)};
+                             ", found " + formats::ShapeRepr(a.shape)};
       }
     }
   }

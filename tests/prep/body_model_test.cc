@@ -16,6 +16,7 @@
 #include "core/rest_template.h"
 #include "core/skeleton.h"
 #include "formats/npy.h"
+#include "tests/support/test_files.h"
 
 namespace dsag::prep {
 namespace {
@@ -29,21 +30,7 @@ std::string Fixture(const char* name) {
   return std::string(root != nullptr ? root : ".") + "/tests/fixtures/body_model/" + name;
 }
 
-class TempDir {
- public:
-  TempDir() {
-    static int counter = 0;
-    path_ = ::testing::TempDir() + "/body_model_test_" + std::to_string(::getpid()) + "_" +
-            std::to_string(counter++);
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
+using TempDir = dsag::testing::TempDir;
 
 constexpr int kV = 60, kS = 10;
 

@@ -19,6 +19,7 @@
 #include "formats/zip.h"
 #include "prep/expose_writer.h"
 #include "prep/synth.h"
+#include "tests/support/test_files.h"
 
 namespace dsag::prep {
 namespace {
@@ -40,21 +41,7 @@ std::string FixtureFile(int frame, int idx) {
   return FixtureVideo() + "/" + name + "/" + name + "_params.npz";
 }
 
-class TempDir {
- public:
-  TempDir() {
-    static int counter = 0;
-    path_ = ::testing::TempDir() + "/expose_reader_test_" + std::to_string(::getpid()) + "_" +
-            std::to_string(counter++);
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
+using TempDir = dsag::testing::TempDir;
 
 // The script's formulas.
 std::vector<double> ExposeAa(int p, int t, int j) {

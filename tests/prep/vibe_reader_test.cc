@@ -21,6 +21,7 @@
 #include "prep/synth.h"
 #include "prep/synth_landmarks.h"
 #include "prep/vibe_writer.h"
+#include "tests/support/test_files.h"
 
 namespace dsag::prep {
 namespace {
@@ -35,21 +36,7 @@ std::string SourceDir() {
 }
 std::string Fixture(const char* name) { return SourceDir() + "/tests/fixtures/vibe/" + name; }
 
-class TempDir {
- public:
-  TempDir() {
-    static int counter = 0;
-    path_ = ::testing::TempDir() + "/vibe_reader_test_" + std::to_string(::getpid()) + "_" +
-            std::to_string(counter++);
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
+using TempDir = dsag::testing::TempDir;
 
 // The script's formulas.
 std::vector<double> VibeAa(int k, int i, int j) {
