@@ -13,6 +13,8 @@
 namespace dsag::prep {
 namespace {
 
+double Square(double x) { return x * x; }
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string Num(double v) {
@@ -356,16 +358,23 @@ ActorSelection SelectActors(const std::vector<Track>& tracks, const VideoObserva
       ranked.push_back(k);
     }
   }
-  auto score = [&](int k) { return tracks[k].frames * tracks[k].mean_box_height; };
+  // Prominence: the sum over frames of the squared box height (the image
+  // area a person covers scales with it), so nearness counts twice: a
+  // bystander twice as far back needs four times the frames to win.
+  std::vector<double> prominence(n, 0.0);
+  for (int k = 0; k < n; ++k)
+    for (const int d : tracks[k].detections) prominence[k] += Square(video.detections[d].box[3]);
+  auto score = [&](int k) { return prominence[k]; };
   std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) { return score(a) > score(b); });
   for (size_t r = 0; r < ranked.size(); ++r) {
     if (static_cast<int>(r) < num_actors) {
       out.actors.push_back(ranked[r]);
     } else {
       const int k = ranked[r];
-      reason[k] = "not_actor: score " + Num(score(k)) + " (frames seen x mean box height) ranks " +
-                  std::to_string(r + 1) + " of " + std::to_string(ranked.size()) + ", " +
-                  std::to_string(num_actors) + " actor(s) kept";
+      reason[k] = "not_actor: score " + Num(score(k)) +
+                  " (sum of squared box heights, px^2) ranks " + std::to_string(r + 1) + " of " +
+                  std::to_string(ranked.size()) + ", " + std::to_string(num_actors) +
+                  " actor(s) kept";
     }
   }
 

@@ -98,9 +98,12 @@ std::vector<Track> TrackDetections(const VideoObservations& video, const Tracker
 // Which tracks are the sequence's actors.
 //
 // Rule: tracks seen in fewer than min_track_frames frames are dropped
-// ("short_track"); the rest are ranked by the main-actor score frames seen x
-// mean box height (the performers are present throughout and nearest the
-// camera; a bystander further back has smaller boxes), ties to the lower
+// ("short_track"); the rest are ranked by the main-actor score, the sum over
+// the frames seen of the squared box height (the image area a person covers
+// over the video: the performers are present throughout and nearest the
+// camera; a bystander further back has smaller boxes, and one present while
+// an actor is missing must be seen four times as long at twice the
+// distance to win), ties to the lower
 // track index, and the top num_actors are the actors; others are dropped
 // ("not_actor"). The actors are then ordered left to right in the image:
 // by mean box centre x over the frames in which all of them are seen (over
