@@ -79,6 +79,35 @@ double FacingAngleDeg(const core::Skeleton& skeleton, const core::ActorMotion& m
   return Median(&angles);
 }
 
+double PairFacingAngleDeg(const core::Skeleton& skeleton, const core::ActorMotion& a,
+                          const core::ActorMotion& b) {
+  const int J = skeleton.num_joints();
+  const int pelvis = skeleton.Find("pelvis");
+  int spine = skeleton.Find("spine3");
+  if (spine < 0) spine = skeleton.Find("neck");
+  if (pelvis < 0 || spine < 0)
+    throw core::UsageError("PairFacingAngleDeg: skeleton " + skeleton.Id() +
+                           " lacks pelvis or spine3/neck");
+  CheckJoints(a, J);
+  CheckJoints(b, J);
+  std::vector<double> angles;
+  const size_t T = std::min(Frames(a), Frames(b));
+  for (size_t t = 0; t < T; ++t) {
+    if (!a.valid[t] || !b.valid[t]) continue;
+    const size_t base = t * J;
+    const Eigen::Vector3d pa = Point(a.joints, base + pelvis), pb = Point(b.joints, base + pelvis);
+    const Eigen::Vector3d up =
+        (Point(a.joints, base + spine) - pa) + (Point(b.joints, base + spine) - pb);
+    const Eigen::Vector3d normal = (pb - pa).cross(up);
+    const Eigen::Vector3d to_camera = -0.5 * (pa + pb);
+    const double n = normal.norm() * to_camera.norm();
+    if (!(n > 1e-12) || !std::isfinite(n)) continue;
+    angles.push_back(std::acos(std::clamp(std::abs(normal.dot(to_camera)) / n, 0.0, 1.0)) / kDeg);
+  }
+  if (angles.empty()) return kNan;
+  return Median(&angles);
+}
+
 double MinActorDistanceM(const core::ActorMotion& a, const core::ActorMotion& b, int num_joints,
                          double quantile) {
   if (!(quantile >= 0.0 && quantile <= 1.0))

@@ -29,6 +29,17 @@ namespace dsag::prep {
 // spine3 and neck.
 double FacingAngleDeg(const core::Skeleton& skeleton, const core::ActorMotion& motion);
 
+// The same for a pair of actors, whose front is the scene's rather than
+// either body's (two actors mostly face each other): the angle in [0, 90]
+// degrees between the direction from their midpoint to the camera and the
+// normal of the vertical plane through both pelvises ("vertical" is the mean
+// pelvis-to-spine direction of the two), median over the frames both are
+// valid. 0: the actors are side by side in the image, as in a front view;
+// 90: one behind the other. NaN when no frame is usable. Throws UsageError
+// like FacingAngleDeg.
+double PairFacingAngleDeg(const core::Skeleton& skeleton, const core::ActorMotion& a,
+                          const core::ActorMotion& b);
+
 // Per frame where both actors are valid, the smallest distance between any
 // of the first num_joints joints of a and any of b; then the `quantile`
 // (in [0, 1], linear between order statistics; 0 = the minimum) over those

@@ -286,6 +286,44 @@ TEST(FacingAngleSynthTest, MatchesTheManifestViewAngleOfSinglePersonSequences) {
   EXPECT_LT(sum_err / n, 2.0);
 }
 
+TEST(PairFacingAngleTest, SideBySideIsZeroOneBehindTheOtherNinety) {
+  // Camera at the origin looking along +z (any axes: only directions count).
+  const auto left = Standing(5, 90.0, Eigen::Vector3d(-0.6, 0.0, 3.0));
+  const auto right = Standing(5, -90.0, Eigen::Vector3d(0.6, 0.0, 3.0));
+  EXPECT_NEAR(PairFacingAngleDeg(Smplh52(), left, right), 0.0, 1e-3);
+  EXPECT_NEAR(PairFacingAngleDeg(Smplh52(), right, left), 0.0, 1e-3);
+  const auto front = Standing(5, 0.0, Eigen::Vector3d(0.0, 0.0, 2.5));
+  const auto back = Standing(5, 0.0, Eigen::Vector3d(0.0, 0.0, 4.0));
+  EXPECT_NEAR(PairFacingAngleDeg(Smplh52(), front, back), 90.0, 1e-3);
+  // Turned by 30 degrees about the vertical through their midpoint.
+  const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
+  const auto a = Standing(5, 0.0, Eigen::Vector3d(-0.6 * c, 0.0, 3.0 - 0.6 * s));
+  const auto b = Standing(5, 0.0, Eigen::Vector3d(0.6 * c, 0.0, 3.0 + 0.6 * s));
+  EXPECT_NEAR(PairFacingAngleDeg(Smplh52(), a, b), 30.0, 1e-3);
+}
+
+TEST(PairFacingAngleSynthTest, FindsTheSideViewsOfTwoPersonScenes) {
+  // The synth corpus lays two-person scenes out across the stage's forward
+  // direction, so a scene is a side view when that direction is 60 degrees
+  // or more from the camera, whatever the actors' own facing.
+  const Corpus c = MakeCorpus(12, 3);
+  int n = 0, agree = 0;
+  for (const SynthSequencePlan& plan : c.plans) {
+    if (c.classes[plan.label].num_actors != 2) continue;
+    const SynthSequence s = MakeSynthSequence(c.options, c.classes, plan);
+    const SynthVideo sv = VideoFromSynth(s.observation, plan.name);
+    const double measured =
+        PairFacingAngleDeg(Smplh52(), ActorMotionFromSynth(s.observation, sv, 0),
+                           ActorMotionFromSynth(s.observation, sv, 1));
+    const bool side = std::abs(s.row.view_angle_deg) >= 60.0;
+    agree += (measured > 60.0) == side;
+    ++n;
+  }
+  std::printf("pair facing: %d of %d two-person sequences agree with the manifest\n", agree, n);
+  EXPECT_GE(n, 60);
+  EXPECT_GE(agree, n * 95 / 100);
+}
+
 TEST(MinActorDistanceSynthTest, SeparatesContactFromNoContactClasses) {
   const Corpus c = MakeCorpus(12, 2);
   int contact = 0, apart = 0;
