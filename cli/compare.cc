@@ -33,7 +33,7 @@ int RunCompare(int argc, char** argv) {
   CommonOptions common;
   std::string reference, candidate, align = "rigid";
   bool json = false, per_sequence = false;
-  double max_distance = 0.5;
+  double max_distance = 0.5, max_pose_error = 0.25;
   AddCommonOptions(&app, &common);
   app.add_option("--reference", reference, "Reference dataset (e.g. truth.h5)")
       ->required()
@@ -45,6 +45,9 @@ int RunCompare(int argc, char** argv) {
       ->check(CLI::IsMember({"rigid", "none"}));
   app.add_option("--assignment-max-distance", max_distance,
                  "Metres: a candidate actor farther from its reference actor is a wrong person");
+  app.add_option("--assignment-max-pose-error", max_pose_error,
+                 "Metres, mean per body joint: a candidate actor moving unlike its reference "
+                 "actor is a wrong person");
   app.add_flag("--json", json, "Print JSON (default: a short text summary)");
   app.add_flag("--per-sequence", per_sequence, "Include one entry per matched sequence");
   return RunCommand(app, argc, argv, [&] {
@@ -52,6 +55,7 @@ int RunCompare(int argc, char** argv) {
     prep::CompareOptions options;
     options.align = align;
     options.assignment_max_distance_m = max_distance;
+    options.assignment_max_pose_error_m = max_pose_error;
     const prep::CompareReport r = prep::CompareDatasets(reference, candidate, options);
     nlohmann::ordered_json out{{"reference", reference},
                                {"candidate", candidate},

@@ -97,6 +97,7 @@ std::string CompareOptions::Check() const {
   if (align != "rigid" && align != "none")
     return "align must be rigid or none, got '" + align + "'";
   if (!(assignment_max_distance_m > 0)) return "assignment_max_distance_m must be positive";
+  if (!(assignment_max_pose_error_m > 0)) return "assignment_max_pose_error_m must be positive";
   return evaluation.Check();
 }
 
@@ -111,6 +112,9 @@ CompareReport CompareDatasets(const std::string& reference, const std::string& c
                                ref.skeleton().Id());
   const core::Skeleton& skeleton = ref.skeleton();
   const int J = skeleton.num_joints();
+  std::vector<int> body = skeleton.body_joints;
+  if (body.empty())
+    for (int j = 0; j < J; ++j) body.push_back(j);
   CompareReport report;
   report.reference_sequences = ref.num_sequences();
   report.candidate_sequences = cand.num_sequences();
@@ -179,8 +183,24 @@ CompareReport CompareDatasets(const std::string& reference, const std::string& c
           }
           if (d2 < nearest_d) nearest_d = d2, nearest = static_cast<int>(q);
         }
-        sc.assigned_frames +=
-            nearest == pair[p] && std::sqrt(nearest_d) <= options.assignment_max_distance_m;
+        bool ok = nearest == pair[p] && std::sqrt(nearest_d) <= options.assignment_max_distance_m;
+        if (ok) {
+          // The same person moves like it: root-aligned body pose close too.
+          const core::ActorMotion& r = truth[pair[p]];
+          const size_t base = static_cast<size_t>(u) * J * 3;
+          double sum = 0;
+          for (const int j : body) {
+            double d2 = 0;
+            for (int x = 0; x < 3; ++x) {
+              const double d = (a.joints[base + 3 * j + x] - a.joints[base + x]) -
+                               (r.joints[base + 3 * j + x] - r.joints[base + x]);
+              d2 += d * d;
+            }
+            sum += std::sqrt(d2);
+          }
+          ok = sum / static_cast<double>(body.size()) <= options.assignment_max_pose_error_m;
+        }
+        sc.assigned_frames += ok;
       }
     }
     // Unpaired candidate actors (more than the reference has) are wrong people.

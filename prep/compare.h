@@ -14,7 +14,10 @@
 // - finger_off_axis_deg / axis_error_deg: the single-axis finger measures;
 // - actor_assignment_accuracy: of the candidate's observed actor-frames, the
 //   fraction whose root lies nearest to, and within
-//   assignment_max_distance_m of, the reference actor it is paired with;
+//   assignment_max_distance_m of, the reference actor it is paired with, and
+//   whose root-aligned body pose is within assignment_max_pose_error_m (mean
+//   per body joint) of that actor's: the same person, moving like it (the
+//   rigid fit can put a wrong person's root where the actor's was);
 // - actor_order_accuracy: of the two-actor sequences, the fraction whose best
 //   pairing is the identity (the candidate's actor order is the reference's).
 #pragma once
@@ -32,6 +35,10 @@ struct CompareOptions {
   // A candidate actor farther than this from every reference actor (after
   // alignment) is a wrong person (e.g. a bystander tracked instead).
   double assignment_max_distance_m = 0.5;
+  // A candidate actor whose body pose is farther than this (mean per body
+  // joint, root-aligned) from its reference actor's is someone else. Raw
+  // estimates with outliers stay well under it (the synth corpus: ~80 mm).
+  double assignment_max_pose_error_m = 0.25;
   // "rigid" (one rotation + translation per sequence) or "none" (the two
   // files share their frame of axes).
   std::string align = "rigid";

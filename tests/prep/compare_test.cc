@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -121,6 +122,33 @@ TEST_F(CompareTest, AWrongPersonIsAnAssignmentError) {
     total += q.num_frames * static_cast<int64_t>(q.actors.size());
   EXPECT_EQ(r.actor_frames, total);
   EXPECT_EQ(r.actor_frames - r.assigned_frames, s->num_frames - 20);
+}
+
+TEST_F(CompareTest, AWrongPersonMovingOtherwiseIsFoundAfterRigidAlignment) {
+  // A whole single-actor track replaced by another performance two metres
+  // further back: the rigid fit absorbs the offset, the pose does not match.
+  core::Dataset wrong = truth_;
+  std::vector<core::Sequence*> single;
+  for (auto& q : wrong.sequences)
+    if (q.actors.size() == 1) single.push_back(&q);
+  ASSERT_GE(single.size(), 2u);
+  core::Sequence* s = single[0];
+  const core::Sequence* other = single[1];
+  const int J = wrong.skeleton.num_joints();
+  const int T = std::min(s->num_frames, other->num_frames);
+  for (int t = 0; t < T; ++t)
+    for (int j = 0; j < J; ++j)
+      for (int k = 0; k < 3; ++k)
+        s->actors[0].joints[(t * J + j) * 3 + k] =
+            other->actors[0].joints[(t * J + j) * 3 + k] + (k == 2 ? 2.0f : 0.0f);
+  const std::string candidate = dir_.File("other_person.h5");
+  formats::WriteDataset(candidate, wrong);
+  const CompareReport r = CompareDatasets(reference_, candidate);
+  int64_t wrong_frames = 0;
+  for (const auto& q : r.sequences)
+    if (q.name == s->name) wrong_frames = q.actor_frames - q.assigned_frames;
+  // Frames where both stand near the rest pose can pass; most do not.
+  EXPECT_GE(wrong_frames, T / 2);
 }
 
 TEST_F(CompareTest, TrimmedCandidateIsAlignedByItsStartFrame) {
