@@ -92,6 +92,7 @@ int RunPrep(int argc, char** argv) {
         {"source", options.source},
         {"shard", std::to_string(input.shard_index) + "/" + std::to_string(input.shard_count)},
         {"videos", report.videos},
+        {"all_videos", report.all_videos},
         {"resumed", report.resumed},
         {"sequences", report.sequences},
         {"frames", report.frames},
@@ -109,8 +110,15 @@ int RunPrep(int argc, char** argv) {
       std::fprintf(stderr, "dsag prep: stopped as asked; run again with --resume to go on\n");
       return kExitOk;
     }
+    if (report.videos == 0 && report.all_videos > 0) {
+      // A job array with more tasks than videos: an empty shard is no error.
+      std::fprintf(stderr, "dsag prep: shard %s has no video (%lld in all); %s is empty\n",
+                   shard.c_str(), static_cast<long long>(report.all_videos), out.c_str());
+      return kExitOk;
+    }
     if (report.sequences == 0) {
-      std::fprintf(stderr, "dsag prep: no sequence survived; %s lists every reject\n", out.c_str());
+      std::fprintf(stderr, "dsag prep: no sequence survived (%lld videos); %s lists every reject\n",
+                   static_cast<long long>(report.videos), out.c_str());
       return kExitBadInput;
     }
     return kExitOk;
@@ -123,13 +131,16 @@ int RunMerge(int argc, char** argv) {
   CommonOptions common;
   std::string out;
   std::vector<std::string> inputs;
+  prep::MergeOptions options;
   AddCommonOptions(&app, &common);
   app.add_option("out", out, "Output dataset (.h5), written atomically")->required();
+  app.add_flag("--allow-partial", options.allow_partial_shards,
+               "Merge prep shards even when some of the N are missing");
   app.add_option("inputs", inputs, "Input datasets")->required()->check(CLI::ExistingFile);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     core::Provenance provenance = core::MakeProvenance("", CommandLine(argc, argv), "");
-    const prep::MergeReport report = prep::MergeDatasets(inputs, out, provenance);
+    const prep::MergeReport report = prep::MergeDatasets(inputs, out, provenance, options);
     PrintJson(nlohmann::ordered_json{{"out", out},
                                      {"inputs", report.inputs},
                                      {"sequences", report.sequences},

@@ -21,8 +21,10 @@ splits: [cross_subject, cross_setup]   # PROTOCOL.md section 3.
 # (--body-model), or auto (posed_joints when joints are present, else template).
 rest_offsets: auto
 filters:
-  min_frames: 30               # Shorter sequences are rejected (one second).
-  max_gap_frames: 45           # Longest run of frames an actor may be missing inside the sequence.
+  min_frames: 30               # Shorter sequences are rejected (one second); also the frames two actors must share.
+  max_frames: 20000            # Longer ones too: bounds what a file's frame numbers can make prep allocate.
+  max_gap_frames: 45           # Longest run of frames an actor may be missing (before it appears and after it leaves count).
+  max_bone_length_m: 1.0       # A longer rest bone is a broken estimate.
   max_outlier_fraction: 0.2    # Fraction of an actor's frames the estimator got grossly wrong.
   front_facing:
     # off | release | geometric | both. release: the DSAG release's rule,

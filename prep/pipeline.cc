@@ -21,6 +21,7 @@
 #include "core/rest_template.h"
 #include "core/rotation.h"
 #include "core/skeleton.h"
+#include "core/version.h"
 #include "formats/dataset.h"
 #include "formats/npy.h"
 #include "prep/expose_reader.h"
@@ -180,6 +181,16 @@ ActorBuild BuildActor(const core::Skeleton& skeleton, const VideoObservations& o
   return out;
 }
 
+// Longest run of frames without the actor, leading and trailing runs included.
+int LongestMissingRun(const std::vector<uint8_t>& valid) {
+  int longest = 0, run = 0;
+  for (const uint8_t v : valid) {
+    run = v ? 0 : run + 1;
+    longest = std::max(longest, run);
+  }
+  return longest;
+}
+
 bool ReleaseView(const FilterOptions& f, int camera, int replication) {
   for (size_t i = 0; i + 1 < f.release_views.size(); i += 2)
     if (f.release_views[i] == camera && f.release_views[i + 1] == replication) return true;
@@ -243,6 +254,8 @@ void BindOutlierOptions(OutlierOptions* o, formats::ConfigBinder* b, const std::
 std::string FilterOptions::Check() const {
   if (min_frames < 1) return "filters.min_frames must be >= 1";
   if (max_gap_frames < 0) return "filters.max_gap_frames must be >= 0";
+  if (max_frames < min_frames) return "filters.max_frames must be >= filters.min_frames";
+  if (!(max_bone_length_m > 0)) return "filters.max_bone_length_m must be positive";
   if (!(max_outlier_fraction >= 0 && max_outlier_fraction <= 1))
     return "filters.max_outlier_fraction must be in [0, 1]";
   if (!OneOf(front_facing_mode, {"off", "release", "geometric", "both"}))
@@ -269,7 +282,10 @@ void PrepOptions::Bind(formats::ConfigBinder* b) {
   b->Bind("rest_offsets", &rest_offsets, "auto | posed_joints | template | body_model");
   BindTrackerOptions(&tracking, b, "tracking");
   b->Bind("filters.min_frames", &filters.min_frames, "shorter sequences are rejected");
+  b->Bind("filters.max_frames", &filters.max_frames, "longer sequences are rejected");
   b->Bind("filters.max_gap_frames", &filters.max_gap_frames, "longest missing run of an actor");
+  b->Bind("filters.max_bone_length_m", &filters.max_bone_length_m,
+          "longer rest bones are a broken estimate");
   b->Bind("filters.max_outlier_fraction", &filters.max_outlier_fraction,
           "of an actor's observed frames");
   BindOutlierOptions(&filters.outliers, b, "filters.outliers");
@@ -307,6 +323,9 @@ std::string PrepOptions::Check() const {
   if (!OneOf(rest_offsets, {"auto", "posed_joints", "template", "body_model"}))
     return "rest_offsets must be auto, posed_joints, template or body_model, got '" + rest_offsets +
            "'";
+  if (rest_offsets == "posed_joints" && source == "vibe")
+    return "rest_offsets = posed_joints needs smplh52 joints, which VIBE does not report "
+           "(use auto, template or body_model)";
   if (rest_offsets == "body_model" && body_model.empty())
     return "rest_offsets = body_model needs --body-model FILE.npz";
   if (std::string e = tracking.Check(); !e.empty()) return "tracking: " + e;
@@ -323,8 +342,13 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
   if (input.shard_count < 1 || input.shard_index < 1 || input.shard_index > input.shard_count)
     throw UsageError("prep: --shard K/N needs 1 <= K <= N");
   std::set<std::string> folders;
-  for (const auto& entry : fs::directory_iterator(input.root, ec))
-    if (entry.is_directory()) folders.insert(entry.path().filename().string());
+  for (const auto& entry : fs::directory_iterator(input.root, ec)) {
+    if (!entry.is_directory()) continue;
+    // A prep journal (an output written inside the input) is no video.
+    std::error_code e2;
+    if (fs::exists(entry.path() / kJournalConfig, e2)) continue;
+    folders.insert(entry.path().filename().string());
+  }
   if (ec) throw InputError(input.root, "", "cannot list the folder: " + ec.message());
 
   std::vector<VideoJob> jobs;
@@ -356,6 +380,7 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
     for (const std::string& folder : folders) {
       VideoJob job;
       job.folder = (fs::path(input.root) / folder).string();
+      job.key = folder;
       job.name = folder;
       const auto ntu = ParseNtuName(folder);
       if (!ntu) {
@@ -378,6 +403,7 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
       listed.insert(e.folder);
       VideoJob job;
       job.folder = (fs::path(input.root) / e.folder).string();
+      job.key = e.folder;
       job.name = e.name;
       job.setup = e.setup, job.camera = e.camera, job.performer = e.performer,
       job.replication = e.replication;
@@ -396,6 +422,7 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
       if (!listed.count(folder)) {
         VideoJob job;
         job.folder = (fs::path(input.root) / folder).string();
+        job.key = folder;
         job.name = folder;
         job.rejects.push_back(
             MakeReject(folder, "not_in_manifest", "folder is not listed in " + input.manifest));
@@ -404,11 +431,24 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
   }
   std::stable_sort(jobs.begin(), jobs.end(),
                    [](const VideoJob& a, const VideoJob& b) { return a.name < b.name; });
-  for (size_t i = 1; i < jobs.size(); ++i)
-    if (jobs[i].name == jobs[i - 1].name && jobs[i].rejects.empty() && jobs[i - 1].rejects.empty())
+  // Of several folders giving one sequence name, the first (in folder order)
+  // that would be read is kept.
+  for (size_t first = 0; first < jobs.size();) {
+    size_t end = first;
+    while (end < jobs.size() && jobs[end].name == jobs[first].name) ++end;
+    const VideoJob* kept = nullptr;
+    for (size_t i = first; i < end; ++i) {
+      if (!jobs[i].rejects.empty()) continue;
+      if (kept == nullptr) {
+        kept = &jobs[i];
+        continue;
+      }
       jobs[i].rejects.push_back(MakeReject(
           jobs[i].name, "duplicate_name",
-          "folder " + jobs[i].folder + " gives the same sequence name as " + jobs[i - 1].folder));
+          "folder " + jobs[i].folder + " gives the same sequence name as " + kept->folder));
+    }
+    first = end;
+  }
   std::vector<VideoJob> shard;
   for (size_t i = 0; i < jobs.size(); ++i)
     if (static_cast<int>(i % input.shard_count) == input.shard_index - 1)
@@ -459,6 +499,18 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
     // People -> tracks -> the class's actors, in the documented order.
     const std::vector<Track> tracks = TrackDetections(obs, options.tracking);
     const ActorSelection selection = SelectActors(tracks, obs, job.actors, options.tracking);
+    // Every person left out is a row too: "<video>/track <k>".
+    for (size_t i = 0; i < selection.dropped.size(); ++i) {
+      const int k = selection.dropped[i];
+      const std::string& why = selection.dropped_reason[i];
+      const size_t colon = why.find(':');
+      result.rejects.push_back(
+          MakeReject(job.name + "/track " + std::to_string(k), why.substr(0, colon),
+                     "frames " + std::to_string(tracks[k].first_frame) + "-" +
+                         std::to_string(tracks[k].last_frame) + ", " +
+                         std::to_string(tracks[k].detections.size()) + " detections; " +
+                         (colon == std::string::npos ? why : why.substr(colon + 2))));
+    }
     if (static_cast<int>(selection.actors.size()) < job.actors)
       return reject("missing_actor", "the class has " + std::to_string(job.actors) + " actor(s); " +
                                          std::to_string(selection.actors.size()) +
@@ -470,6 +522,11 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
       last = std::max(last, tracks[a].last_frame);
     }
     const int T = last - first + 1;
+    // Frame numbers come from the files: bound the allocation they drive.
+    if (T > options.filters.max_frames)
+      return reject("too_long", "the actors span frames " + std::to_string(first) + "-" +
+                                    std::to_string(last) + ", more than filters.max_frames " +
+                                    std::to_string(options.filters.max_frames));
 
     core::Sequence seq;
     seq.name = job.name;
@@ -497,14 +554,29 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
     col["filter_dropped_tracks"] = static_cast<double>(selection.dropped.size());
     col["filter_no_fingers"] = fingers ? 0.0 : 1.0;
     col["filter_start_frame"] = first;
-    int gap = 0;
+    // Gaps over the whole sequence: an actor missing at its start or end
+    // counts too (two actors need not be seen from the same frames).
+    int gap = 0, shared = 0;
     double outliers = 0, facing = std::numeric_limits<double>::quiet_NaN();
+    double bone = 0;
     for (const core::ActorMotion& m : seq.actors) {
-      gap = std::max(gap, LongestGapFrames(m));
+      gap = std::max(gap, LongestMissingRun(m.valid));
       outliers = std::max(outliers, OutlierFraction(skeleton, m, f.outliers));
-      const double angle = FacingAngleDeg(skeleton, m);
-      if (std::isfinite(angle) && !(angle >= facing)) facing = angle;
+      for (size_t j = 0; j + 2 < m.rest_offsets.size(); j += 3)
+        bone = std::max<double>(
+            bone, std::hypot(m.rest_offsets[j], m.rest_offsets[j + 1], m.rest_offsets[j + 2]));
     }
+    for (int t = 0; t < T; ++t) {
+      bool all = true;
+      for (const core::ActorMotion& m : seq.actors) all &= m.valid[t] != 0;
+      shared += all;
+    }
+    col["filter_shared_frames"] = shared;
+    col["filter_longest_bone_m"] = bone;
+    // One actor faces the camera; two face each other, and the scene faces
+    // the camera when they stand side by side in the image.
+    facing = seq.actors.size() == 2 ? PairFacingAngleDeg(skeleton, seq.actors[0], seq.actors[1])
+                                    : FacingAngleDeg(skeleton, seq.actors[0]);
     col["filter_longest_gap_frames"] = gap;
     col["filter_outlier_fraction"] = outliers;
     col["filter_facing_angle_deg"] = facing;
@@ -525,9 +597,17 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
         " deg, camera " + std::to_string(job.camera) + " replication " +
         std::to_string(job.replication) +
         (seq.actors.size() == 2 ? ", actor distance " + Fixed(distance, 3) + " m" : "");
+    if (!(bone <= f.max_bone_length_m))
+      return reject("bad_skeleton", "a rest bone is " + Fixed(bone, 3) + " m long, more than " +
+                                        Fixed(f.max_bone_length_m, 3) +
+                                        " m; measured: " + measured);
     if (T < f.min_frames)
       return reject("too_short", "fewer than " + std::to_string(f.min_frames) +
                                      " frames; measured: " + measured);
+    if (seq.actors.size() == 2 && shared < f.min_frames)
+      return reject("too_short", "the actors are seen together in " + std::to_string(shared) +
+                                     " frames, fewer than " + std::to_string(f.min_frames) +
+                                     "; measured: " + measured);
     if (gap > f.max_gap_frames)
       return reject("gap", "an actor is missing more than " + std::to_string(f.max_gap_frames) +
                                " frames in a row; measured: " + measured);
@@ -592,8 +672,14 @@ class Journal {
     formats::WriteFileAtomic(marker, reinterpret_cast<const uint8_t*>(id_.data()), id_.size());
   }
 
+  // One file per video folder: its name made safe, plus a hash of the exact
+  // name, so folders that differ only in unsafe characters stay apart.
   std::string EntryPath(const VideoJob& job) const {
-    return (fs::path(dir_) / (SafeFileName(job.name) + ".h5")).string();
+    uint64_t h = 1469598103934665603ull;  // FNV-1a.
+    for (const unsigned char c : job.key) h = (h ^ c) * 1099511628211ull;
+    char hash[17];
+    std::snprintf(hash, sizeof(hash), "%016llx", static_cast<unsigned long long>(h));
+    return (fs::path(dir_) / (SafeFileName(job.key) + "-" + hash + ".h5")).string();
   }
   bool Has(const VideoJob& job) const {
     std::error_code ec;
@@ -622,13 +708,33 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
   const std::vector<VideoJob> jobs = ListVideos(input, options);
   PrepReport report;
   report.videos = static_cast<int64_t>(jobs.size());
-  // What makes results comparable: config, input and shard.
+  if (input.shard_count == 1) {
+    report.all_videos = report.videos;
+  } else {
+    PrepInput all = input;
+    all.shard_index = all.shard_count = 1;
+    report.all_videos = static_cast<int64_t>(ListVideos(all, options).size());
+  }
+  // What makes results comparable: the effective config (the caller's
+  // provenance carries it), the body model, the input, the shard and the
+  // program that computes them.
   const std::string identity =
-      "config: |\n" + provenance.config_yaml + "\ninput: " + fs::absolute(input.root).string() +
-      "\nmanifest: " + input.manifest + "\nshard: " + std::to_string(input.shard_index) + "/" +
-      std::to_string(input.shard_count) + "\n";
+      "config: |\n" + provenance.config_yaml + "\nbody_model: " + options.body_model +
+      "\ninput: " + fs::absolute(input.root).string() + "\nmanifest: " + input.manifest +
+      "\nshard: " + std::to_string(input.shard_index) + "/" + std::to_string(input.shard_count) +
+      "\ndsag: " + core::Version() + " " + core::GitSha() + "\n";
   Journal journal(out + ".journal", identity);
   journal.Open(resume);
+  // A write killed before its rename leaves <out>.tmp-*; nothing else uses them.
+  {
+    const fs::path target = fs::absolute(out);
+    const std::string prefix = target.filename().string() + ".tmp-";
+    std::error_code ec;
+    std::vector<fs::path> stale;
+    for (const auto& e : fs::directory_iterator(target.parent_path(), ec))
+      if (e.path().filename().string().rfind(prefix, 0) == 0) stale.push_back(e.path());
+    for (const fs::path& f : stale) fs::remove(f, ec);
+  }
 
   core::Provenance entry_provenance;
   entry_provenance.source = options.source;
@@ -636,7 +742,11 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (resume && journal.Has(jobs[i])) {
       ++report.resumed;
-      if (progress) progress->Increment();
+      if (progress) {
+        progress->Increment();
+        progress->IncrementExtra(static_cast<int64_t>(
+            formats::DatasetReader(journal.EntryPath(jobs[i])).rejects().size()));
+      }
     } else {
       pending.push_back(i);
     }
@@ -645,28 +755,40 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
     pending.resize(static_cast<size_t>(input.stop_after));
     report.stopped = true;
   }
-  std::atomic<int64_t> internal_errors{0};
-  std::exception_ptr usage_error;
-  std::mutex usage_mutex;
+  std::exception_ptr fatal;
+  std::mutex fatal_mutex;
+  std::atomic<bool> stop{false};
   tbb::parallel_for(size_t{0}, pending.size(), [&](size_t k) {
+    if (stop.load()) return;
     const VideoJob& job = jobs[pending[k]];
     try {
       VideoResult r = ProcessVideo(job, options, skeleton, body_model ? &*body_model : nullptr);
-      if (r.internal_error) ++internal_errors;
       core::Dataset entry = EmptyDataset(options, skeleton, entry_provenance);
       entry.sequences = std::move(r.sequences);
       entry.rejects = std::move(r.rejects);
+      try {
+        formats::WriteDataset(journal.EntryPath(job), entry);
+      } catch (const UsageError&) {
+        throw;
+      } catch (const std::exception& e) {
+        // The result could not be stored: the video becomes one reject.
+        entry.sequences.clear();
+        entry.rejects.push_back(
+            MakeReject(job.name, "internal_error",
+                       std::string("its result could not be written: ") + e.what()));
+        formats::WriteDataset(journal.EntryPath(job), entry);
+      }
       if (progress) progress->IncrementExtra(static_cast<int64_t>(entry.rejects.size()));
-      formats::WriteDataset(journal.EntryPath(job), entry);
     } catch (...) {
-      std::lock_guard<std::mutex> lock(usage_mutex);
-      if (!usage_error) usage_error = std::current_exception();
+      // A usage error, or a journal that cannot be written at all: stop.
+      std::lock_guard<std::mutex> lock(fatal_mutex);
+      if (!fatal) fatal = std::current_exception();
+      stop = true;
     }
     if (progress) progress->Increment();
   });
-  if (usage_error) std::rethrow_exception(usage_error);
+  if (fatal) std::rethrow_exception(fatal);
   if (report.stopped) {
-    report.internal_errors = internal_errors.load();
     report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return report;
   }
@@ -682,7 +804,7 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
     for (const core::Reject& r : reader.rejects()) {
       meta.rejects.push_back(r);
       ++report.rejects_by_reason[r.reason];
-      if (r.reason == "internal_error" && resume) ++internal_errors;
+      report.internal_errors += r.reason == "internal_error";
     }
     for (int64_t s = 0; s < reader.num_sequences(); ++s) {
       meta.sequences.push_back(reader.metadata()[s]);
@@ -698,7 +820,6 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
                    [](const core::Reject& a, const core::Reject& b) { return a.name < b.name; });
   report.sequences = static_cast<int64_t>(meta.sequences.size());
   report.rejects = static_cast<int64_t>(meta.rejects.size());
-  report.internal_errors = internal_errors.load();
   core::Sequence current;
   formats::WriteDatasetStreaming(out, meta, rotations, [&](int64_t i) -> const core::Sequence& {
     const auto [job, index] = where[static_cast<size_t>(i)];
@@ -710,8 +831,28 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
   return report;
 }
 
+std::optional<std::pair<int, int>> ShardOfCommandLine(const std::string& command_line) {
+  std::istringstream words(command_line);
+  std::string w, value;
+  while (words >> w) {
+    if (w == "--shard") {
+      if (!(words >> value)) return std::nullopt;
+    } else if (w.rfind("--shard=", 0) == 0) {
+      value = w.substr(8);
+    } else {
+      continue;
+    }
+    int k = 0, n = 0;
+    char tail = 0;
+    if (std::sscanf(value.c_str(), "%d/%d%c", &k, &n, &tail) == 2 && n >= 1 && k >= 1 && k <= n)
+      return std::make_pair(k, n);
+    return std::nullopt;
+  }
+  return std::nullopt;
+}
+
 MergeReport MergeDatasets(const std::vector<std::string>& inputs, const std::string& out,
-                          core::Provenance provenance) {
+                          core::Provenance provenance, const MergeOptions& options) {
   if (inputs.empty()) throw UsageError("merge: no input");
   std::vector<formats::DatasetReader> readers;
   for (const std::string& path : inputs) readers.emplace_back(path);
@@ -729,6 +870,35 @@ MergeReport MergeDatasets(const std::vector<std::string>& inputs, const std::str
       differ("config", "the configuration");
     if (r.has_rotations() != first.has_rotations()) differ("/frames/rotations_6d", "rotations");
   }
+  // prep shards (their command line says --shard K/N): all N, once each.
+  if (!options.allow_partial_shards) {
+    std::map<int, std::string> seen;
+    int count = 0;
+    for (const formats::DatasetReader& r : readers) {
+      const auto shard = ShardOfCommandLine(r.provenance().command_line);
+      if (!shard) continue;
+      if (count != 0 && shard->second != count)
+        throw InputError(r.path(), "command_line",
+                         "is shard " + std::to_string(shard->first) + "/" +
+                             std::to_string(shard->second) + " but other inputs are of " +
+                             std::to_string(count) + " shards");
+      count = shard->second;
+      if (!seen.emplace(shard->first, r.path()).second)
+        throw InputError(r.path(), "command_line",
+                         "is shard " + std::to_string(shard->first) + "/" + std::to_string(count) +
+                             " like " + seen[shard->first]);
+    }
+    if (count != 0 && static_cast<int>(seen.size()) != count) {
+      std::string missing;
+      for (int k = 1; k <= count; ++k)
+        if (!seen.count(k)) missing += (missing.empty() ? "" : ", ") + std::to_string(k);
+      throw InputError(first.path(), "command_line",
+                       "the inputs are prep shards of " + std::to_string(count) + " but shard(s) " +
+                           missing +
+                           " are missing (--allow-partial merges them "
+                           "anyway)");
+    }
+  }
   core::Dataset meta;
   meta.skeleton = first.skeleton();
   meta.class_names = first.class_names();
@@ -737,9 +907,24 @@ MergeReport MergeDatasets(const std::vector<std::string>& inputs, const std::str
   provenance.config_yaml = first.provenance().config_yaml;
   meta.provenance = provenance;
   std::vector<std::pair<size_t, int64_t>> where;
+  // A video (a sequence, or the part of a reject name before '/') belongs to
+  // one input only.
+  std::map<std::string, size_t> owner;
+  auto claim = [&](const std::string& video, size_t input) {
+    const auto [it, fresh] = owner.emplace(video, input);
+    if (!fresh && it->second != input)
+      throw InputError(readers[input].path(), "/sequences, /rejects",
+                       "video '" + video + "' is also in " + readers[it->second].path());
+  };
   for (size_t i = 0; i < readers.size(); ++i) {
-    for (int64_t s = 0; s < readers[i].num_sequences(); ++s) where.emplace_back(i, s);
-    for (const core::Reject& r : readers[i].rejects()) meta.rejects.push_back(r);
+    for (int64_t s = 0; s < readers[i].num_sequences(); ++s) {
+      where.emplace_back(i, s);
+      claim(readers[i].metadata()[s].name, i);
+    }
+    for (const core::Reject& r : readers[i].rejects()) {
+      meta.rejects.push_back(r);
+      claim(r.name.substr(0, r.name.find('/')), i);
+    }
   }
   std::stable_sort(where.begin(), where.end(), [&](const auto& a, const auto& b) {
     return readers[a.first].metadata()[a.second].name < readers[b.first].metadata()[b.second].name;

@@ -31,7 +31,9 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/logging.h"
@@ -47,8 +49,16 @@
 namespace dsag::prep {
 
 struct FilterOptions {
-  int min_frames = 30;                // One second at 30 fps.
-  int max_gap_frames = 45;            // Longest run of missing frames of an actor.
+  int min_frames = 30;  // One second at 30 fps (also: frames both actors share).
+  // Longer is not an NTU-style clip, or frame numbers gone wrong: it bounds
+  // what the frame numbers of a file can make prep allocate.
+  int max_frames = 20000;
+  // Longest run of frames an actor is missing, its leading and trailing
+  // frames (before it appears, after it leaves) included.
+  int max_gap_frames = 45;
+  // A rest bone longer than this is a broken estimate (the longest human
+  // bone, the femur, is about half a metre).
+  double max_bone_length_m = 1.0;
   double max_outlier_fraction = 0.2;  // Of an actor's observed frames.
   // off | release | geometric | both (release and geometric).
   std::string front_facing_mode = "release";
@@ -102,6 +112,7 @@ struct PrepInput {
 // One video to process, with everything known before reading it.
 struct VideoJob {
   std::string folder;  // Path of the video's folder.
+  std::string key;     // The folder relative to the input root (unique per job).
   std::string name;    // Sequence name.
   int label = -1;
   int source_id = -1;
@@ -121,7 +132,7 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
 struct VideoResult {
   std::vector<core::Sequence> sequences;  // 0 or 1.
   std::vector<core::Reject> rejects;
-  int64_t detections = 0;
+  int64_t detections = 0;  // In the kept sequences (their filter_detections).
   bool internal_error = false;
 };
 
@@ -131,11 +142,12 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
                          const core::Skeleton& skeleton, const BodyModel* body_model);
 
 struct PrepReport {
-  int64_t videos = 0;   // Jobs of this shard.
-  int64_t resumed = 0;  // Taken from the journal.
+  int64_t videos = 0;      // Jobs of this shard.
+  int64_t all_videos = 0;  // Jobs of every shard.
+  int64_t resumed = 0;     // Taken from the journal.
   int64_t sequences = 0;
   int64_t frames = 0;
-  int64_t detections = 0;
+  int64_t detections = 0;  // In the kept sequences (their filter_detections).
   int64_t rejects = 0;
   int64_t internal_errors = 0;
   std::map<std::string, int64_t> rejects_by_reason;
@@ -157,12 +169,22 @@ struct MergeReport {
   int64_t rejects = 0;
 };
 
+struct MergeOptions {
+  // Inputs whose command line says `--shard K/N` must be all N shards, each
+  // once; this lets a subset through.
+  bool allow_partial_shards = false;
+};
+
 // Joins dataset files (e.g. prep shards) into `out` in name order, streaming.
-// The inputs must agree on skeleton, classes, source and configuration, and
-// no sequence name may repeat; otherwise InputError naming the file.
-// `provenance` (command line) goes into the output; its source and config
-// are the inputs'.
+// The inputs must agree on skeleton, classes, source and configuration, no
+// video (sequence name, or the part of a reject name before '/') may be in
+// two of them, and prep shards must be complete (MergeOptions); otherwise
+// InputError naming the file. `provenance` (command line) goes into the
+// output; its source and config are the inputs'.
 MergeReport MergeDatasets(const std::vector<std::string>& inputs, const std::string& out,
-                          core::Provenance provenance);
+                          core::Provenance provenance, const MergeOptions& options = {});
+
+// The K/N of a prep command line's --shard, or nullopt.
+std::optional<std::pair<int, int>> ShardOfCommandLine(const std::string& command_line);
 
 }  // namespace dsag::prep

@@ -91,7 +91,9 @@ TEST_F(PrepCommandsTest, ExitsOneWhenNothingSurvivesAndStillListsTheRejects) {
   EXPECT_NE(r.err.find("no sequence survived"), std::string::npos) << r.err;
   const formats::DatasetReader reader(out);
   EXPECT_EQ(reader.num_sequences(), 0);
-  EXPECT_EQ(reader.rejects().size(), 20u);
+  int videos = 0;  // Rows of whole videos (others name a file or track of one).
+  for (const auto& r : reader.rejects()) videos += r.name.find('/') == std::string::npos;
+  EXPECT_EQ(videos, 20);
 }
 
 TEST_F(PrepCommandsTest, BadConfigAndUsageAreErrorsBeforeAnyWork) {
@@ -109,6 +111,17 @@ TEST_F(PrepCommandsTest, BadConfigAndUsageAreErrorsBeforeAnyWork) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("front_facing.mode"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(PrepCommandsTest, AnEmptyShardIsNoErrorButAnEmptyInputIs) {
+  auto args = Prep(scratch_.File("empty_shard.h5"));
+  args.insert(args.end(), {"--shard", "25/30"});
+  auto r = RunDsag(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("has no video"), std::string::npos) << r.err;
+  fs::create_directories(scratch_.File("nothing"));
+  r = RunDsag({"prep", "--in", scratch_.File("nothing"), "--out", scratch_.File("n.h5"), "-q"});
+  EXPECT_EQ(r.exit_code, 1);
 }
 
 TEST_F(PrepCommandsTest, KilledRunResumesToTheSameBytes) {
@@ -173,8 +186,17 @@ TEST_F(PrepCommandsTest, ShardsThenMergeGiveTheSameSequences) {
     EXPECT_EQ(x.actors[0].joints, y.actors[0].joints);
   }
   EXPECT_EQ(a.rejects().size(), b.rejects().size());
-  // Merging a file with itself repeats every name.
-  const auto bad = RunDsag({"merge", scratch_.File("bad.h5"), shards[0], shards[0]});
+  // The same shard twice, or one shard missing, is refused.
+  auto bad = RunDsag({"merge", scratch_.File("bad.h5"), shards[0], shards[0]});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("is shard 1/2 like"), std::string::npos) << bad.err;
+  bad = RunDsag({"merge", scratch_.File("bad.h5"), shards[1]});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("shard(s) 1 are missing"), std::string::npos) << bad.err;
+  const auto partial = RunDsag({"merge", scratch_.File("part.h5"), shards[1], "--allow-partial"});
+  EXPECT_EQ(partial.exit_code, 0) << partial.err;
+  // Two files holding the same video are refused whatever their origin.
+  bad = RunDsag({"merge", scratch_.File("bad.h5"), merged, whole});
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("is also in"), std::string::npos) << bad.err;
 }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <map>
 
@@ -229,6 +230,225 @@ TEST_F(PrepPipelineTest, ShardsMergeIntoWhatOneRunWrites) {
   EXPECT_EQ(b.provenance.config_yaml, a.provenance.config_yaml);
   // The same shard twice repeats names.
   EXPECT_THROW(MergeDatasets({shards[0], shards[0]}, scratch_.File("bad.h5"), p), core::InputError);
+}
+
+std::map<std::string, int64_t> VideoRejects(const core::Dataset& d) {
+  std::map<std::string, int64_t> out;
+  for (const core::Reject& r : d.rejects)
+    if (r.name.find('/') == std::string::npos) ++out[r.reason];
+  return out;
+}
+
+TEST_F(PrepPipelineTest, EveryFilterRejectsWithItsReasonAndMeasuredValues) {
+  struct Case {
+    const char* reason;
+    std::function<void(PrepOptions*)> set;
+  };
+  const std::vector<Case> cases = {
+      {"too_short",
+       [](PrepOptions* o) {
+         o->filters.min_frames = 1000;
+         o->filters.max_frames = 2000;
+       }},
+      {"too_long",
+       [](PrepOptions* o) {
+         o->filters.min_frames = 10;
+         o->filters.max_frames = 50;
+       }},
+      {"gap", [](PrepOptions* o) { o->filters.max_gap_frames = 0; }},
+      {"low_quality", [](PrepOptions* o) { o->filters.max_outlier_fraction = 0.0; }},
+      {"not_front_facing", [](PrepOptions* o) { o->filters.front_facing_mode = "release"; }},
+      {"not_front_facing", [](PrepOptions* o) { o->filters.front_facing_mode = "geometric"; }},
+      {"contact", [](PrepOptions* o) { o->classes.select = "all"; }},
+      {"bad_skeleton", [](PrepOptions* o) { o->filters.max_bone_length_m = 0.05; }},
+  };
+  for (const Case& c : cases) {
+    PrepOptions o = TestOptions("expose");
+    o.refine = false;
+    c.set(&o);
+    const std::string out = scratch_.File(std::string(c.reason) + ".h5");
+    const PrepReport r = Run("expose", out, o);
+    const core::Dataset d = formats::ReadDataset(out);
+    const auto reasons = VideoRejects(d);
+    ASSERT_GT(reasons.count(c.reason), 0u) << c.reason;
+    // too_long is decided before anything is measured; the others list it all.
+    const std::string words =
+        c.reason == std::string("too_long") ? "filters.max_frames" : "measured: frames ";
+    for (const core::Reject& x : d.rejects)
+      if (x.reason == c.reason) EXPECT_NE(x.detail.find(words), std::string::npos) << x.detail;
+    EXPECT_EQ(r.internal_errors, 0);
+  }
+}
+
+TEST_F(PrepPipelineTest, TheTrackerDropsAreRowsOfTheirOwn) {
+  const std::string out = scratch_.File("drops.h5");
+  Run("expose", out, TestOptions("expose"));
+  const core::Dataset d = formats::ReadDataset(out);
+  int64_t dropped = 0, rows = 0;
+  for (const core::Sequence& s : d.sequences) dropped += s.columns.at("filter_dropped_tracks");
+  for (const core::Reject& r : d.rejects)
+    if (r.name.find("/track ") != std::string::npos) {
+      ++rows;
+      EXPECT_TRUE(r.reason == "short_track" || r.reason == "not_actor") << r.reason;
+      EXPECT_NE(r.detail.find("detections"), std::string::npos);
+    }
+  EXPECT_GT(dropped, 0);  // The corpus plants bystanders.
+  EXPECT_EQ(rows, dropped);
+}
+
+TEST_F(PrepPipelineTest, TwoActorsAreOrderedLeftToRightInTheImage) {
+  const std::string out = scratch_.File("order.h5");
+  Run("expose", out, TestOptions("expose"));
+  const core::Dataset d = formats::ReadDataset(out);
+  int pairs = 0;
+  for (const core::Sequence& s : d.sequences) {
+    if (s.actors.size() != 2) continue;
+    ++pairs;
+    // The output frame keeps the camera's x (image right), camera at the
+    // origin: compare x / depth, the image coordinate.
+    double u[2] = {0, 0};
+    int n = 0;
+    for (int t = 0; t < s.num_frames; ++t) {
+      if (!s.actors[0].valid[t] || !s.actors[1].valid[t]) continue;
+      for (int p = 0; p < 2; ++p) u[p] += s.actors[p].root[3 * t] / -s.actors[p].root[3 * t + 2];
+      ++n;
+    }
+    ASSERT_GT(n, 0) << s.name;
+    EXPECT_LT(u[0], u[1]) << s.name;
+  }
+  EXPECT_GE(pairs, 3);
+}
+
+TEST_F(PrepPipelineTest, BodyModelGivesTheRestSkeleton) {
+  PrepOptions o = TestOptions("expose");
+  o.refine = false;
+  o.rest_offsets = "body_model";
+  o.body_model = testing::FixturePath("body_model/tiny_smplx.npz");
+  o.filters.max_bone_length_m = 100;  // The fixture model is not human-sized.
+  const std::string out = scratch_.File("body.h5");
+  EXPECT_EQ(Run("expose", out, o).sequences, 18);
+  const BodyModel model = LoadBodyModel(o.body_model);
+  const core::Dataset d = formats::ReadDataset(out);
+  // Each actor's rest skeleton is the model's at the actor's betas (constant
+  // per person in the synth corpus, so their mean is one file's value).
+  int checked = 0;
+  for (const core::Sequence& s : d.sequences) {
+    if (s.actors.size() != 1) continue;
+    bool found = false;
+    for (const auto& e : fs::recursive_directory_iterator(Corpus("expose") + "/" + s.name)) {
+      if (e.path().extension() != ".npz" || found) continue;
+      const std::vector<double> betas =
+          formats::ReadNpzMember(e.path().string(), "betas").ToDouble();
+      const std::vector<double> want = RestOffsetsFromBetas(model, betas.data(), 10);
+      double worst = 0;
+      for (size_t k = 0; k < want.size(); ++k)
+        worst = std::max(worst, std::abs(want[k] - s.actors[0].rest_offsets[k]));
+      found = worst < 1e-5;
+    }
+    EXPECT_TRUE(found) << s.name;
+    ++checked;
+  }
+  EXPECT_GE(checked, 10);
+}
+
+TEST_F(PrepPipelineTest, VibeFilesThatCannotBeReadAreRejectedAndTheRunGoesOn) {
+  testing::TempDir root;
+  fs::copy(Corpus("vibe"), root.path(), fs::copy_options::recursive);
+  std::vector<std::string> videos;
+  for (const auto& e : fs::directory_iterator(root.path()))
+    if (e.is_directory()) videos.push_back(e.path().filename().string());
+  std::sort(videos.begin(), videos.end());
+  const std::string truncated = videos[0], corrupt = videos[1];
+  const std::string a = root.path() + "/" + truncated + "/vibe_output.pkl";
+  fs::resize_file(a, fs::file_size(a) / 3);
+  {
+    std::ofstream(root.path() + "/" + corrupt + "/vibe_output.pkl", std::ios::binary)
+        << "not a pickle at all";
+  }
+  const std::string out = scratch_.File("vibe_bad.h5");
+  const PrepReport r = Run("vibe", out, TestOptions("vibe"), false, 1, 1, -1, root.path());
+  const core::Dataset d = formats::ReadDataset(out);
+  std::map<std::string, std::string> reason;
+  for (const core::Reject& x : d.rejects) reason[x.name] = x.reason;
+  EXPECT_EQ(reason[truncated], "bad_input");
+  EXPECT_EQ(reason[corrupt], "bad_input");
+  EXPECT_GE(r.sequences, 13);
+  EXPECT_EQ(r.internal_errors, 0);
+}
+
+TEST_F(PrepPipelineTest, ManifestNamesClassesAndFindsWhatIsMissingOrExtra) {
+  testing::TempDir root;
+  std::vector<std::string> videos;
+  for (const auto& e : fs::directory_iterator(Corpus("expose")))
+    if (e.is_directory()) videos.push_back(e.path().filename().string());
+  std::sort(videos.begin(), videos.end());
+  // Folders renamed "clip <i>"; the manifest maps them back, lists one folder
+  // that is not there, leaves one out and gives a single-person video a
+  // two-person class.
+  fs::create_directories(root.File("in"));
+  std::ofstream m(root.File("m.csv"));
+  m << "folder,name,source_id\n";
+  int single = -1;
+  for (size_t i = 0; i < videos.size(); ++i) {
+    const std::string folder = "clip " + std::to_string(i);
+    fs::copy(Corpus("expose") + "/" + videos[i], root.File("in/" + folder),
+             fs::copy_options::recursive);
+    const int action = ParseNtuName(videos[i])->action;
+    if (i == 0) continue;  // Not listed.
+    if (single < 0 && action < 50) {
+      single = static_cast<int>(i);
+      m << folder << ",two_" << videos[i] << ",59\n";
+      continue;
+    }
+    m << folder << "," << videos[i] << "," << action << "\n";
+  }
+  m << "nowhere,S001C001P001R001A001,1\n";
+  m.close();
+  PrepInput input;
+  input.root = root.File("in");
+  input.manifest = root.File("m.csv");
+  PrepOptions o = TestOptions("expose");
+  o.refine = false;
+  const PrepReport r = RunPrep(input, o, scratch_.File("m.h5"), false, FixedProvenance("expose"));
+  const core::Dataset d = formats::ReadDataset(scratch_.File("m.h5"));
+  const auto reasons = VideoRejects(d);
+  EXPECT_EQ(reasons.at("not_in_manifest"), 1);
+  EXPECT_EQ(reasons.at("missing_video"), 1);
+  EXPECT_EQ(reasons.at("missing_actor"), 1);
+  EXPECT_EQ(r.internal_errors, 0);
+  // The others keep the names the manifest gives and the NTU ids in them.
+  for (const core::Sequence& s : d.sequences) EXPECT_TRUE(ParseNtuName(s.name)) << s.name;
+}
+
+TEST_F(PrepPipelineTest, FoldersGivingOneNameKeepTheFirstAndRejectTheOthers) {
+  testing::TempDir root;
+  fs::copy(Corpus("expose"), root.path(), fs::copy_options::recursive);
+  std::vector<std::string> videos;
+  for (const auto& e : fs::directory_iterator(root.path()))
+    if (e.is_directory()) videos.push_back(e.path().filename().string());
+  std::sort(videos.begin(), videos.end());
+  // Same NTU name with a suffix, twice: three folders, one sequence.
+  for (const char* suffix : {"_rgb", "_rgb2"})
+    fs::copy(root.File(videos[5]), root.File(videos[5] + suffix), fs::copy_options::recursive);
+  const std::string out = scratch_.File("dup.h5");
+  const PrepReport r = Run("expose", out, TestOptions("expose"), false, 1, 1, -1, root.path());
+  EXPECT_EQ(r.sequences, 18);
+  EXPECT_EQ(r.rejects_by_reason.at("duplicate_name"), 2);
+  EXPECT_EQ(r.internal_errors, 0);
+}
+
+TEST_F(PrepPipelineTest, OutputInsideTheInputFolderResumesToTheSameBytes) {
+  testing::TempDir root;
+  fs::copy(Corpus("expose"), root.path(), fs::copy_options::recursive);
+  const PrepOptions o = TestOptions("expose");
+  const std::string out = root.File("out.h5");
+  Run("expose", out, o, false, 1, 1, -1, root.path());
+  const std::string whole = Bytes(out);
+  fs::remove(out);
+  EXPECT_TRUE(Run("expose", out, o, false, 1, 1, 4, root.path()).stopped);
+  const PrepReport r = Run("expose", out, o, true, 1, 1, -1, root.path());
+  EXPECT_EQ(r.videos, 20);  // The journal folder is no video.
+  EXPECT_TRUE(Bytes(out) == whole);
 }
 
 // ---------------------------------------------------------------- bad input
