@@ -4,13 +4,17 @@
 //   1 synth corpus (ExPose or VIBE layout) + truth.h5      prep/synth.h
 //   2 validate truth.h5                                     formats/dataset.h
 //   3 summary per class and split                           formats/dataset_summary.h
-//   4 MMD-A / MMD-S of one half of each class vs the other  metrics/
+//   4 prep: the corpus's estimator files -> tracked,         prep/pipeline.h
+//     filtered (the release's front-facing rule), refined dataset.h5
+//   5 compare dataset.h5 with the truth                     prep/compare.h
+//   6 MMD-A / MMD-S of one half of each class vs the other  metrics/
 //     (the "real vs real" floor any generator is judged against)
-//   5 contact sheets and a video of a few sequences          render/
+//   7 contact sheets and a video of a few sequences          render/
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -18,10 +22,14 @@
 #include "cli/common.h"
 #include "core/error.h"
 #include "core/version.h"
+#include "formats/config.h"
 #include "formats/dataset_summary.h"
 #include "formats/npy.h"
 #include "metrics/arrays.h"
 #include "metrics/mmd.h"
+#include "prep/compare.h"
+#include "prep/default_config.h"
+#include "prep/pipeline.h"
 #include "prep/synth.h"
 #include "render/renderer.h"
 
@@ -126,7 +134,7 @@ int RunDemo(int argc, char** argv) {
     nlohmann::ordered_json report = {{"dsag", core::Version()}, {"threads", runtime.threads()}};
 
     auto t = Clock::now();
-    spdlog::info("[1/5] synth: {} classes x {} sequences, {} layout", synth.corpus.classes,
+    spdlog::info("[1/7] synth: {} classes x {} sequences, {} layout", synth.corpus.classes,
                  synth.corpus.per_class, format);
     const auto s = prep::WriteSynthCorpus(synth, prep::ParseSynthFormat(format),
                                           (dir / "corpus").string(), /*force=*/true,
@@ -136,22 +144,57 @@ int RunDemo(int argc, char** argv) {
                        {"bytes", s.bytes},           {"seconds", Since(t)}};
 
     const std::string truth = (dir / "corpus" / "truth.h5").string();
-    spdlog::info("[2/5] validate {}", truth);
+    spdlog::info("[2/7] validate {}", truth);
     const auto v = formats::ValidateDataset(truth);
     report["validate"] = {{"ok", v.ok}, {"problems", v.problems}};
     if (!v.ok) throw core::InputError(truth, "", v.Summary());
 
-    spdlog::info("[3/5] inspect");
+    spdlog::info("[3/7] inspect");
     const formats::DatasetReader reader(truth);
     std::cout << formats::FormatSummary(formats::Summarize(reader)) << "\n";
 
     t = Clock::now();
-    spdlog::info("[4/5] metrics: MMD of one half of each class against the other");
+    spdlog::info("[4/7] prep: track, filter, refine the {} files", format);
+    prep::PrepOptions prep_options;
+    formats::ConfigBinder binder;
+    prep_options.Bind(&binder);
+    binder.LoadString(prep::DefaultPrepConfig(), "built-in configs/ntu_xpose.yaml");
+    prep_options.Finalize("built-in configs/ntu_xpose.yaml");
+    prep_options.source = format;
+    prep::PrepInput prep_input;
+    prep_input.root = (dir / "corpus").string();
+    const std::string dataset = (dir / "dataset.h5").string();
+    const prep::PrepReport pr =
+        prep::RunPrep(prep_input, prep_options, dataset, /*resume=*/false,
+                      core::MakeProvenance(format, CommandLine(argc, argv), binder.Dump()));
+    nlohmann::ordered_json reasons = nlohmann::ordered_json::object();
+    for (const auto& [reason, count] : pr.rejects_by_reason) reasons[reason] = count;
+    report["prep"] = {{"videos", pr.videos}, {"sequences", pr.sequences},
+                      {"frames", pr.frames}, {"rejects_by_reason", reasons},
+                      {"seconds", Since(t)}, {"frames_per_second", pr.frames / Since(t)}};
+
+    t = Clock::now();
+    spdlog::info("[5/7] compare dataset.h5 with the truth");
+    const prep::CompareReport cr = prep::CompareDatasets(truth, dataset);
+    auto number = [](double v) {
+      return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+    };
+    report["compare"] = {{"matched", cr.matched},
+                         {"mpjpe_mm", number(cr.errors.mpjpe_mm)},
+                         {"body_mpjpe_mm", number(cr.errors.body_mpjpe_mm)},
+                         {"hand_mpjpe_mm", number(cr.errors.hand_mpjpe_mm)},
+                         {"accel_error_mm", number(cr.errors.accel_error_mm)},
+                         {"finger_off_axis_deg", number(cr.errors.finger_off_axis_deg)},
+                         {"actor_assignment_accuracy", cr.actor_assignment_accuracy},
+                         {"seconds", Since(t)}};
+
+    t = Clock::now();
+    spdlog::info("[6/7] metrics: MMD of one half of each class against the other");
     report["mmd_half_vs_half"] = HalfVsHalfMmd(reader.ReadAll(), 64);
     report["mmd_half_vs_half"]["seconds"] = Since(t);
 
     t = Clock::now();
-    spdlog::info("[5/5] render");
+    spdlog::info("[7/7] render");
     report["render"] = {{"files", RenderExamples(reader, dir / "render", 4)},
                         {"seconds", Since(t)}};
 

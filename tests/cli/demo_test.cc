@@ -13,13 +13,21 @@ namespace {
 TEST(DemoTest, RunsTheChainAndWritesItsReport) {
   TempDir dir;
   const std::string out = dir.File("demo");
-  const auto r = RunDsag({"demo", "--out", out, "--classes", "2", "--per-class", "2", "-q"});
+  const auto r = RunDsag({"demo", "--out", out, "--classes", "2", "--per-class", "6", "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream in(out + "/report.json");
   const auto j = nlohmann::json::parse(in);
   EXPECT_TRUE(j["validate"]["ok"].get<bool>());
-  EXPECT_EQ(j["synth"]["sequences"], 4);
-  EXPECT_EQ(j["mmd_half_vs_half"]["sequences_per_side"], 2);
+  EXPECT_EQ(j["synth"]["sequences"], 12);
+  // Per class, cameras 1-3 in replications 1 and 2: the release rule keeps
+  // (camera 3, replication 1) and (camera 2, replication 2).
+  EXPECT_EQ(j["prep"]["sequences"], 4);
+  EXPECT_EQ(j["prep"]["rejects_by_reason"]["not_front_facing"], 8);
+  EXPECT_EQ(j["compare"]["matched"], 4);
+  EXPECT_LT(j["compare"]["mpjpe_mm"].get<double>(), 45.0);
+  EXPECT_GE(j["compare"]["actor_assignment_accuracy"].get<double>(), 0.99);
+  EXPECT_TRUE(std::filesystem::exists(out + "/dataset.h5"));
+  EXPECT_EQ(j["mmd_half_vs_half"]["sequences_per_side"], 6);
   EXPECT_GE(j["mmd_half_vs_half"]["dsag"]["mmd_a"].get<double>(), 0.0);
   for (const auto& f : j["render"]["files"])
     EXPECT_GT(std::filesystem::file_size(f.get<std::string>()), 1000u) << f;
