@@ -170,7 +170,11 @@ std::string CheckSuperblock(const uint8_t* head, size_t head_size, uint64_t file
 // file image and checks that its objects tile it the way libhdf5 parses them;
 // libhdf5 1.10 trusts those sizes and copies past its buffers otherwise.
 // "" when sound, else the first damage found.
-std::string CheckGlobalHeaps(const uint8_t* bytes, size_t size);
+// The scan moves forward only; `done`, when given, is told every few MiB
+// that bytes before an offset will not be read again (so a caller scanning a
+// file mapping can release those pages and stay small).
+std::string CheckGlobalHeaps(const uint8_t* bytes, size_t size,
+                             const std::function<void(size_t)>& done = nullptr);
 
 }  // namespace internal
 }  // namespace dsag::formats

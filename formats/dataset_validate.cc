@@ -225,7 +225,8 @@ std::string CheckSuperblock(const uint8_t* head, size_t head_size, uint64_t file
   return "";
 }
 
-std::string CheckGlobalHeaps(const uint8_t* bytes, size_t size) {
+std::string CheckGlobalHeaps(const uint8_t* bytes, size_t size,
+                             const std::function<void(size_t)>& done) {
   // Size of a length field, from the superblock (8 unless it says otherwise).
   unsigned lengths = 8;
   static const uint8_t kSignature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
@@ -233,15 +234,23 @@ std::string CheckGlobalHeaps(const uint8_t* bytes, size_t size) {
     lengths = bytes[8] <= 1 ? bytes[14] : bytes[10];
   if (lengths != 2 && lengths != 4 && lengths != 8) return "";  // HDF5 refuses these itself.
   static const uint8_t kCollection[8] = {'G', 'C', 'O', 'L', 1, 0, 0, 0};
+  constexpr size_t kWindow = size_t{8} << 20;  // memmem over at most this at a time.
   std::map<unsigned, uint64_t> objects;
-  const uint8_t* at = bytes;
-  const uint8_t* const end = bytes + size;
-  while (static_cast<size_t>(end - at) >= sizeof(kCollection)) {
-    at = static_cast<const uint8_t*>(memmem(at, end - at, kCollection, sizeof(kCollection)));
-    if (at == nullptr) break;
-    if (const std::string e = h5::ParseHeapCollection(at, end - at, lengths, &objects); !e.empty())
-      return "global heap collection at byte " + std::to_string(at - bytes) + " " + e;
-    at += sizeof(kCollection);
+  size_t pos = 0;
+  while (size - pos >= sizeof(kCollection)) {
+    const size_t window = std::min(size - pos, kWindow);
+    const uint8_t* at =
+        static_cast<const uint8_t*>(memmem(bytes + pos, window, kCollection, sizeof(kCollection)));
+    if (at == nullptr) {
+      if (pos + window == size) break;
+      pos += window - (sizeof(kCollection) - 1);  // A signature may straddle windows.
+    } else {
+      if (const std::string e = h5::ParseHeapCollection(at, bytes + size - at, lengths, &objects);
+          !e.empty())
+        return "global heap collection at byte " + std::to_string(at - bytes) + " " + e;
+      pos = static_cast<size_t>(at - bytes) + sizeof(kCollection);
+    }
+    if (done) done(pos);
   }
   return "";
 }
@@ -271,7 +280,19 @@ ValidationReport ValidateDataset(const std::string& path) {
     void* map = size > 0 ? ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0) : MAP_FAILED;
     ::close(fd);
     if (map != MAP_FAILED) {
-      const std::string e = RawChecks(static_cast<const uint8_t*>(map), size);
+      // Pages already scanned are released as the scan goes, so validating a
+      // large file does not hold it all in memory.
+      const uint8_t* base = static_cast<const uint8_t*>(map);
+      const size_t page = static_cast<size_t>(::sysconf(_SC_PAGESIZE));
+      size_t released = 0;
+      auto release = [&](size_t upto) {
+        const size_t end = upto / page * page;
+        if (end < released + (size_t{16} << 20)) return;
+        ::madvise(const_cast<uint8_t*>(base) + released, end - released, MADV_DONTNEED);
+        released = end;
+      };
+      std::string e = internal::CheckSuperblock(base, size, size);
+      if (e.empty()) e = internal::CheckGlobalHeaps(base, size, release);
       ::munmap(map, size);
       if (!e.empty()) {
         problems.push_back({"", e});
