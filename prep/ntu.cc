@@ -201,8 +201,15 @@ const ActionClass* ClassTable::Find(int source_id) const {
 }
 
 std::vector<ManifestEntry> ReadManifest(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "", "cannot open the manifest");
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw InputError(path, "", "cannot open the manifest");
+  std::stringstream text;
+  text << file.rdbuf();
+  return ParseManifest(text.str(), path);
+}
+
+std::vector<ManifestEntry> ParseManifest(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   std::string line;
   std::vector<std::string> header, fields;
   int number = 0;

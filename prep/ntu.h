@@ -86,5 +86,7 @@ struct ManifestEntry {
 // Reads a manifest; throws InputError naming the file, the line and the
 // column for a malformed row, a missing column or a repeated folder/name.
 std::vector<ManifestEntry> ReadManifest(const std::string& path);
+// The same on the file's text; `source` names it in errors.
+std::vector<ManifestEntry> ParseManifest(const std::string& text, const std::string& source);
 
 }  // namespace dsag::prep
