@@ -164,8 +164,14 @@ ActorBuild BuildActor(const core::Skeleton& skeleton, const VideoObservations& o
       throw UsageError("rest_offsets = body_model needs --body-model FILE.npz");
     offsets = RestOffsetsFromBetas(*body_model, betas.data(), 10);
   } else {
-    const double height = Median(heights);
-    offsets = core::RestOffsets(skeleton, std::isfinite(height) ? height : core::kDefaultHeightM);
+    double height = Median(heights);
+    if (!std::isfinite(height)) height = core::kDefaultHeightM;
+    // The template takes [0.3, 3] m; outside, the estimate is broken.
+    if (!(height >= 0.3 && height <= 3.0))
+      throw InputError(obs.source, "height",
+                       "the standing height estimated from the estimator's joints is " +
+                           Fixed(height, 3) + " m, expected [0.3, 3] m");
+    offsets = core::RestOffsets(skeleton, height);
   }
 
   core::ActorMotion& m = out.motion;

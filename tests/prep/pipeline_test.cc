@@ -451,6 +451,54 @@ TEST_F(PrepPipelineTest, OutputInsideTheInputFolderResumesToTheSameBytes) {
   EXPECT_TRUE(Bytes(out) == whole);
 }
 
+// The files NumPy and joblib themselves wrote (scripts/make_prep_fixtures.py),
+// through the whole pipeline: tiny, so the length and track minimums are
+// lowered and refinement is left out.
+TEST_F(PrepPipelineTest, RunsOnFilesWrittenByNumpyAndJoblib) {
+  PrepOptions o = TestOptions("expose");
+  o.refine = false;
+  o.filters.min_frames = 1;
+  o.tracking.min_track_frames = 1;
+  o.filters.max_bone_length_m = 1e6;  // The fixtures' joints follow formulas, not bodies.
+  o.filters.max_outlier_fraction = 1.0;
+  PrepInput input;
+  input.root = testing::FixturePath("expose");
+  const std::string out = scratch_.File("numpy.h5");
+  const PrepReport r = RunPrep(input, o, out, false, FixedProvenance("expose"));
+  ASSERT_EQ(r.sequences, 1);
+  const core::Dataset d = formats::ReadDataset(out);
+  const core::Sequence& s = d.sequences[0];
+  EXPECT_EQ(s.name, "S001C002P003R001A010");
+  EXPECT_EQ(s.num_frames, 3);
+  EXPECT_EQ(s.columns.at("filter_detections"), 4);  // Frames 0, 1 (two people), 2.
+  EXPECT_EQ(s.columns.at("filter_tracks"), 2);
+  EXPECT_EQ(d.rejects.size(), 1u);  // The second person, seen once.
+  EXPECT_EQ(d.rejects[0].name, "S001C002P003R001A010/track 1");
+
+  // VIBE's two tracks, every detection read from the joblib file. Its
+  // formula joints give no human height, so the rest skeleton is the body
+  // model's; with the template the video is a bad_input reject.
+  testing::TempDir root;
+  fs::create_directories(root.File("clip"));
+  fs::copy_file(testing::FixturePath("vibe/vibe_output.pkl"), root.File("clip/vibe_output.pkl"));
+  std::ofstream(root.File("m.csv")) << "folder,name,source_id\nclip,S001C001P001R001A010,10\n";
+  PrepOptions v = o;
+  v.source = "vibe";
+  input.root = root.path();
+  input.manifest = root.File("m.csv");
+  const PrepReport bad =
+      RunPrep(input, v, scratch_.File("height.h5"), false, FixedProvenance("vibe"));
+  EXPECT_EQ(bad.rejects_by_reason.at("bad_input"), 1);
+  v.rest_offsets = "body_model";
+  v.body_model = testing::FixturePath("body_model/tiny_smplx.npz");
+  const PrepReport rv =
+      RunPrep(input, v, scratch_.File("joblib.h5"), false, FixedProvenance("vibe"));
+  ASSERT_EQ(rv.sequences, 1);
+  const core::Dataset dv = formats::ReadDataset(scratch_.File("joblib.h5"));
+  EXPECT_EQ(dv.sequences[0].columns.at("filter_detections"), 7);  // 4 + 3 rows.
+  EXPECT_EQ(dv.sequences[0].columns.at("filter_no_fingers"), 1);
+}
+
 // ---------------------------------------------------------------- bad input
 
 // A copy of the ExPose corpus with one damage of each kind the issue lists.
