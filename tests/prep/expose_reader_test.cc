@@ -19,6 +19,7 @@
 #include "formats/zip.h"
 #include "prep/expose_writer.h"
 #include "prep/synth.h"
+#include "tests/prep/synth_detections.h"
 #include "tests/support/test_files.h"
 
 namespace dsag::prep {
@@ -417,22 +418,6 @@ TEST(ExposeVideoTest, FilesDirectlyInTheFolderAreReadAndDigitsInTheExtensionIgno
   EXPECT_EQ(obs.detections[0].frame, 3);
   EXPECT_EQ(obs.detections[1].frame, 7);
   EXPECT_TRUE(obs.problems.empty());
-}
-
-// A sequence of the synth corpus with two actors, or one with a bystander.
-SynthSequence TwoPersonSequence() {
-  SynthOptions options;
-  options.corpus.classes = 20;
-  options.corpus.per_class = 1;
-  options.corpus.max_frames = 40;
-  options.corpus.min_frames = 30;
-  options.corruption.spurious_probability = 1.0;
-  const auto classes = MakeSynthClasses(options.corpus.classes);
-  const auto plans = PlanSynthCorpus(options, classes);
-  for (const SynthSequencePlan& plan : plans) {
-    if (classes[plan.label].num_actors == 2) return MakeSynthSequence(options, classes, plan);
-  }
-  return MakeSynthSequence(options, classes, plans[0]);
 }
 
 TEST(ExposeRoundTripTest, SynthWriterOutputReadsBackToTheTruthOfEveryDetection) {

@@ -123,4 +123,21 @@ inline core::ActorMotion ActorMotionFromSynth(const SynthObservation& obs, const
   return ActorMotionFromDetections(video.video, indices, obs.num_frames, offsets);
 }
 
+// The first two-actor sequence of a small synth corpus in which every
+// sequence has a bystander (the reader tests' round trips).
+inline SynthSequence TwoPersonSequence() {
+  SynthOptions options;
+  options.corpus.classes = 20;
+  options.corpus.per_class = 1;
+  options.corpus.max_frames = 40;
+  options.corpus.min_frames = 30;
+  options.corruption.spurious_probability = 1.0;
+  const auto classes = MakeSynthClasses(options.corpus.classes);
+  const auto plans = PlanSynthCorpus(options, classes);
+  for (const SynthSequencePlan& plan : plans) {
+    if (classes[plan.label].num_actors == 2) return MakeSynthSequence(options, classes, plan);
+  }
+  return MakeSynthSequence(options, classes, plans[0]);
+}
+
 }  // namespace dsag::prep

@@ -21,6 +21,7 @@
 #include "prep/synth.h"
 #include "prep/synth_landmarks.h"
 #include "prep/vibe_writer.h"
+#include "tests/prep/synth_detections.h"
 #include "tests/support/test_files.h"
 
 namespace dsag::prep {
@@ -126,22 +127,6 @@ TEST(VibeHeightTest, LimbLengthsOfTheTemplateGiveItsHeightWhateverThePose) {
   EXPECT_NEAR(HeightFromSpinJoints(spin.data()), 2 * straight, 1e-12);
   spin[3 * 4] = NAN;
   EXPECT_TRUE(std::isnan(HeightFromSpinJoints(spin.data())));
-}
-
-// A synth sequence with two actors (and, where drawn, a bystander).
-SynthSequence TwoPersonSequence() {
-  SynthOptions options;
-  options.corpus.classes = 20;
-  options.corpus.per_class = 1;
-  options.corpus.max_frames = 40;
-  options.corpus.min_frames = 30;
-  options.corruption.spurious_probability = 1.0;
-  const auto classes = MakeSynthClasses(options.corpus.classes);
-  const auto plans = PlanSynthCorpus(options, classes);
-  for (const SynthSequencePlan& plan : plans) {
-    if (classes[plan.label].num_actors == 2) return MakeSynthSequence(options, classes, plan);
-  }
-  return MakeSynthSequence(options, classes, plans[0]);
 }
 
 void CheckRoundTrip(const formats::JoblibWriteOptions& joblib) {
