@@ -269,9 +269,12 @@ void WriteContents(h5::File& file, const std::string& path, const core::Dataset&
 
   const int64_t chunk_rows = joints.info().chunk.empty() ? 1 : joints.info().chunk[0];
   const int64_t frame_bytes = P * (J * 3 * 4 + 3 * 4 + 1 + (rotations ? J * 6 * 4 : 0));
+  // Whole chunks of about kBlockBytes, but never more than the file holds: a
+  // small file (a prep journal entry) must not stage and zero a full block.
   const int64_t block_rows =
       chunk_rows *
-      std::max<int64_t>(1, kBlockBytes / std::max<int64_t>(1, chunk_rows * frame_bytes));
+      std::min(std::max<int64_t>(1, kBlockBytes / std::max<int64_t>(1, chunk_rows * frame_bytes)),
+               std::max<int64_t>(1, (F + chunk_rows - 1) / chunk_rows));
   std::vector<float> bj, br, bq;
   std::vector<uint8_t> bv;
   int64_t block_begin = 0, filled = 0;
