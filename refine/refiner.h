@@ -92,10 +92,11 @@ struct SequenceSummary {
 
 // Refines every actor of a sequence and writes its columns:
 // refine_method (0 none, 1 ceres, 2 savgol, 3 one-euro), refine_status,
-// refine_time_s, and per actor p refine_p<p>_status, _initial_cost,
-// _final_cost, _iterations, _termination (0 convergence, 1 no_convergence,
-// 2 failure, -1 not solved), _time_s, _off_axis_raw_deg, _off_axis_deg,
-// _filled_frames, _unusable_frames, _segments. A failed actor under
+// and per actor p refine_p<p>_status, _initial_cost, _final_cost,
+// _iterations, _termination (0 convergence, 1 no_convergence, 2 failure,
+// -1 not solved), _off_axis_raw_deg, _off_axis_deg, _filled_frames,
+// _unusable_frames, _segments; with options.record_times also refine_time_s
+// and refine_p<p>_time_s (wall times, so outputs then differ run to run). A failed actor under
 // on_failure = "reject" marks the sequence rejected (the caller removes it).
 SequenceSummary RefineSequence(const core::Skeleton& skeleton, core::Sequence* sequence,
                                const RefineOptions& options);
