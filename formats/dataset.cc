@@ -95,12 +95,15 @@ void Sync(const std::string& path, const std::string& target) {
   ::close(fd);
 }
 
-void CheckWritable(const std::string& path, const core::Dataset& d, bool metadata_only) {
+// Everything but the frames, which CheckStreamed checks sequence by
+// sequence as they are written.
+void CheckWritable(const std::string& path, const core::Dataset& d) {
   auto fail = [&](const std::string& field, const std::string& message) {
     throw core::InputError(path, field, "cannot write: " + message);
   };
   if (const std::string e = core::CheckSkeleton(d.skeleton); !e.empty()) fail("skeleton", e);
-  if (const std::string e = core::CheckDataset(d, metadata_only); !e.empty()) fail("dataset", e);
+  if (const std::string e = core::CheckDataset(d, /*metadata_only=*/true); !e.empty())
+    fail("dataset", e);
   // The reader rebuilds the skeleton from its topology id, so it must match.
   core::Skeleton reference;
   try {
@@ -111,7 +114,6 @@ void CheckWritable(const std::string& path, const core::Dataset& d, bool metadat
   if (reference.names != d.skeleton.names || reference.parents != d.skeleton.parents)
     fail("skeleton", "names or parents differ from topology " + d.skeleton.Id());
   if (d.provenance.source.empty()) fail("provenance.source", "is empty");
-  bool any_rotations = false, all_rotations = true;
   std::set<std::string> names;
   for (const auto& s : d.sequences) {
     if (s.name.empty()) fail("sequences", "a sequence has an empty name");
@@ -126,13 +128,7 @@ void CheckWritable(const std::string& path, const core::Dataset& d, bool metadat
     for (const auto& [key, value] : s.columns)
       if (!(StartsWith(key, "refine_") || StartsWith(key, "filter_")) || !IsIdentifier(key))
         fail("columns", "column " + Quote(key) + " must be refine_* or filter_* of [A-Za-z0-9_]");
-    for (const auto& a : s.actors) {
-      any_rotations |= !a.rotations_6d.empty();
-      all_rotations &= !a.rotations_6d.empty();
-    }
   }
-  if (!metadata_only && any_rotations && !all_rotations)
-    fail("rotations_6d", "some actors have rotations and others none (all or none)");
 }
 
 bool HasRotations(const core::Dataset& d) {
@@ -161,7 +157,8 @@ void CheckStreamed(const std::string& path, const core::Dataset& meta, int64_t i
   for (const auto& a : s.actors)
     if (a.rotations_6d.empty() == has_rotations)
       fail("sequence " + Quote(s.name) +
-           (has_rotations ? " has no rotations_6d" : " has rotations_6d the file does not"));
+           (has_rotations ? " has no rotations_6d while others have them (all or none)"
+                          : " has rotations_6d the file was announced without"));
 }
 
 void WriteContents(h5::File& file, const std::string& path, const core::Dataset& d, bool rotations,
@@ -479,7 +476,7 @@ void WriteDatasetStreaming(const std::string& path, const core::Dataset& metadat
                            const DatasetWriteOptions& options) {
   if (const std::string e = options.Check(); !e.empty())
     throw core::UsageError("DatasetWriteOptions: " + e);
-  CheckWritable(path, metadata, /*metadata_only=*/true);
+  CheckWritable(path, metadata);
   TempFile temp(path + ".tmp-" + RandomSuffix());
   {
     h5::File file = h5::File::Create(temp.path());
@@ -501,9 +498,8 @@ void WriteDatasetStreaming(const std::string& path, const core::Dataset& metadat
 
 void WriteDataset(const std::string& path, const core::Dataset& dataset,
                   const DatasetWriteOptions& options) {
-  if (const std::string e = options.Check(); !e.empty())
-    throw core::UsageError("DatasetWriteOptions: " + e);
-  CheckWritable(path, dataset, /*metadata_only=*/false);
+  // The streamed write checks every sequence as it goes (rotations all or
+  // none included: a sequence without them fails against HasRotations).
   WriteDatasetStreaming(
       path, dataset, HasRotations(dataset),
       [&](int64_t i) -> const core::Sequence& { return dataset.sequences[i]; }, options);
