@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -47,6 +48,7 @@ ProgressBar::ProgressBar(ProgressBarOptions options)
     : options_(std::move(options)), start_(Clock::now()) {
   const std::string reason = options_.Check();
   if (!reason.empty()) throw UsageError("ProgressBarOptions: " + reason);
+  total_ = options_.total;
   mode_ = options_.mode;
   if (mode_ == ProgressBarOptions::Mode::kAuto)
     mode_ =
@@ -71,18 +73,21 @@ void ProgressBar::IncrementExtra(int64_t n) {
   MaybeReport();
 }
 
+void ProgressBar::SetTotal(int64_t total) { total_ = std::max<int64_t>(total, 0); }
+
 std::string ProgressBar::Render() const {
   const int64_t n = count_.load();
+  const int64_t total = total_.load();
   const double elapsed = Elapsed();
   const double rate = elapsed > 0 ? n / elapsed : 0.0;
   std::string line = options_.label + " " + std::to_string(n);
-  if (options_.total > 0) {
-    line += fmt::format("/{} {:.1f}%", options_.total, 100.0 * n / options_.total);
+  if (total > 0) {
+    line += fmt::format("/{} {:.1f}%", total, 100.0 * n / total);
   }
   line += fmt::format(" {:.1f}/s", rate);
-  if (options_.total > 0) {
-    const double eta = rate > 0 ? (options_.total - n) / rate : -1.0;
-    line += " ETA " + FormatDuration(n >= options_.total ? 0.0 : eta);
+  if (total > 0) {
+    const double eta = rate > 0 ? (total - n) / rate : -1.0;
+    line += " ETA " + FormatDuration(n >= total ? 0.0 : eta);
   } else {
     line += " elapsed " + FormatDuration(elapsed);
   }

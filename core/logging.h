@@ -55,6 +55,9 @@ class ProgressBar {
 
   void Increment(int64_t n = 1);
   void IncrementExtra(int64_t n = 1);
+  // Sets the expected item count once it is known (it starts as
+  // options.total); >= 0, 0 for unknown.
+  void SetTotal(int64_t total);
   // Draws or logs the final state once and ends the bar's line; later calls
   // do nothing.
   void Finish();
@@ -76,6 +79,7 @@ class ProgressBar {
   Clock::time_point start_;
   std::atomic<int64_t> count_{0};
   std::atomic<int64_t> extra_{0};
+  std::atomic<int64_t> total_{0};
   std::atomic<double> next_report_s_{0.0};
   std::atomic<bool> finished_{false};
   std::mutex draw_mutex_;
