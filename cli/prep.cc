@@ -62,12 +62,11 @@ int RunPrep(int argc, char** argv) {
     input.manifest = manifest;
     input.stop_after = stop_after;
     if (!shard.empty()) {
-      int k = 0, n = 0;
-      char tail = 0;
-      if (std::sscanf(shard.c_str(), "%d/%d%c", &k, &n, &tail) != 2 || n < 1 || k < 1 || k > n)
+      const auto k_n = prep::ParseShard(shard);
+      if (!k_n)
         throw core::UsageError("prep: --shard must be K/N with 1 <= K <= N, got '" + shard + "'");
-      input.shard_index = k;
-      input.shard_count = n;
+      input.shard_index = k_n->first;
+      input.shard_count = k_n->second;
     }
     const std::string problem = options.Check();
     if (!problem.empty()) throw core::UsageError("prep options: " + problem);
@@ -75,8 +74,6 @@ int RunPrep(int argc, char** argv) {
     core::ProgressBarOptions bar_options;
     bar_options.label = "prep";
     bar_options.extra_name = "rejects";
-    // The total is known once the videos are listed; list them here for it.
-    bar_options.total = static_cast<int64_t>(prep::ListVideos(input, options).size());
     core::ProgressBar bar(bar_options);
     const prep::PrepReport report = prep::RunPrep(
         input, options, out, resume,

@@ -121,22 +121,19 @@ ActorBuild BuildActor(const core::Skeleton& skeleton, const VideoObservations& o
     for (int k = 0; k < 10; ++k) betas[k] += d.betas[k];
   }
   if (out.detections > 0) betas /= static_cast<double>(out.detections);
-  // Frames without a detection hold the last observed values (the refiner
-  // fills them; unrefined output keeps valid = 0 there).
-  int last = -1;
+  // Frames without a detection hold the last observed values, the first
+  // observed ones before it (the refiner fills them; unrefined output keeps
+  // valid = 0 there).
+  const auto seen = std::find(out.motion.valid.begin(), out.motion.valid.end(), 1);
+  if (seen == out.motion.valid.end())
+    throw InputError(obs.source, "frames", "the track has no detection in the sequence's frames");
+  int last = static_cast<int>(seen - out.motion.valid.begin());
   for (int t = 0; t < T; ++t) {
     if (out.motion.valid[t]) {
       last = t;
       continue;
     }
-    int from = last;
-    if (from < 0)
-      for (int u = t + 1; u < T; ++u)
-        if (out.motion.valid[u]) {
-          from = u;
-          break;
-        }
-    if (from < 0) continue;
+    const int from = last;
     std::copy_n(&rotations[static_cast<size_t>(from) * J * 9], J * 9,
                 &rotations[static_cast<size_t>(t) * J * 9]);
     std::copy_n(&root[3 * from], 3, &root[3 * t]);
@@ -455,11 +452,22 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
     }
     first = end;
   }
+  return jobs;
+}
+
+std::vector<VideoJob> ShardJobs(std::vector<VideoJob> jobs, int index, int count) {
   std::vector<VideoJob> shard;
   for (size_t i = 0; i < jobs.size(); ++i)
-    if (static_cast<int>(i % input.shard_count) == input.shard_index - 1)
-      shard.push_back(std::move(jobs[i]));
+    if (static_cast<int>(i % count) == index - 1) shard.push_back(std::move(jobs[i]));
   return shard;
+}
+
+std::optional<std::pair<int, int>> ParseShard(const std::string& text) {
+  int k = 0, n = 0;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%d/%d%c", &k, &n, &tail) == 2 && n >= 1 && k >= 1 && k <= n)
+    return std::make_pair(k, n);
+  return std::nullopt;
 }
 
 VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
@@ -645,7 +653,6 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
   } catch (const UsageError&) {
     throw;
   } catch (const std::exception& e) {
-    result.internal_error = true;
     return reject("internal_error", e.what());
   }
   return result;
@@ -711,16 +718,13 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
   std::optional<BodyModel> body_model;
   if (!options.body_model.empty()) body_model = LoadBodyModel(options.body_model);
 
-  const std::vector<VideoJob> jobs = ListVideos(input, options);
+  std::vector<VideoJob> all = ListVideos(input, options);
   PrepReport report;
+  report.all_videos = static_cast<int64_t>(all.size());
+  const std::vector<VideoJob> jobs =
+      ShardJobs(std::move(all), input.shard_index, input.shard_count);
   report.videos = static_cast<int64_t>(jobs.size());
-  if (input.shard_count == 1) {
-    report.all_videos = report.videos;
-  } else {
-    PrepInput all = input;
-    all.shard_index = all.shard_count = 1;
-    report.all_videos = static_cast<int64_t>(ListVideos(all, options).size());
-  }
+  if (progress) progress->SetTotal(report.videos);
   // What makes results comparable: the effective config (the caller's
   // provenance carries it), the body model, the input, the shard and the
   // program that computes them.
@@ -848,11 +852,7 @@ std::optional<std::pair<int, int>> ShardOfCommandLine(const std::string& command
     } else {
       continue;
     }
-    int k = 0, n = 0;
-    char tail = 0;
-    if (std::sscanf(value.c_str(), "%d/%d%c", &k, &n, &tail) == 2 && n >= 1 && k >= 1 && k <= n)
-      return std::make_pair(k, n);
-    return std::nullopt;
+    return ParseShard(value);
   }
   return std::nullopt;
 }

@@ -122,22 +122,29 @@ struct VideoJob {
   std::vector<core::Reject> rejects;  // Non-empty: rejected before reading.
 };
 
-// The videos of `input` (this shard only), sorted by name. Folders the
-// manifest does not list, listed folders that are missing, unparsable names
-// and classes that are unknown or not kept become jobs with rejects. Throws
-// UsageError when the root is not a folder, InputError for a bad manifest.
+// Every video of `input` (all shards), sorted by name. Folders the manifest
+// does not list, listed folders that are missing, unparsable names and
+// classes that are unknown or not kept become jobs with rejects. Throws
+// UsageError when the root is not a folder or the shard is invalid,
+// InputError for a bad manifest.
 std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& options);
+
+// The jobs of shard `index` of `count` (1-based): every count-th from the
+// index-th.
+std::vector<VideoJob> ShardJobs(std::vector<VideoJob> jobs, int index, int count);
+
+// "K/N" with 1 <= K <= N, or nullopt.
+std::optional<std::pair<int, int>> ParseShard(const std::string& text);
 
 // The result of one video: the sequence (or none) and its rejects.
 struct VideoResult {
   std::vector<core::Sequence> sequences;  // 0 or 1.
   std::vector<core::Reject> rejects;
-  int64_t detections = 0;  // In the kept sequences (their filter_detections).
-  bool internal_error = false;
+  int64_t detections = 0;  // Detections read from the video's files.
 };
 
 // Processes one job (never throws for bad input; unexpected errors become an
-// "internal_error" reject with internal_error set).
+// "internal_error" reject).
 VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
                          const core::Skeleton& skeleton, const BodyModel* body_model);
 
@@ -156,7 +163,8 @@ struct PrepReport {
 };
 
 // Runs the pipeline and writes `out` (schema v1, atomically). `provenance`
-// goes into the file (its config_yaml the effective configuration). Throws
+// goes into the file (its config_yaml the effective configuration);
+// `progress`, when given, gets the shard's video count as its total. Throws
 // UsageError for bad options or a journal of another configuration.
 PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std::string& out,
                    bool resume, const core::Provenance& provenance,
