@@ -1,6 +1,7 @@
 #include "cli/common.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include <spdlog/spdlog.h>
 #include <tbb/global_control.h>
@@ -88,6 +89,10 @@ std::string CommandLine(int argc, char** argv, const std::vector<std::string>& o
     out += arg;
   }
   return out;
+}
+
+nlohmann::ordered_json JsonNumber(double value) {
+  return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
 }
 
 void PrintJson(const nlohmann::json& json) { std::cout << json.dump(2) << "\n"; }

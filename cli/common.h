@@ -45,6 +45,9 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
 // with its value (e.g. prep's --resume and --stop-after=).
 std::string CommandLine(int argc, char** argv, const std::vector<std::string>& omit = {});
 
+// A number for JSON, which has no NaN or infinity: those become null.
+nlohmann::ordered_json JsonNumber(double value);
+
 // Prints a JSON object on stdout (indent 2, newline).
 void PrintJson(const nlohmann::json& json);
 void PrintJson(const nlohmann::ordered_json& json);

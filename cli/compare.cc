@@ -10,19 +10,14 @@
 namespace dsag::cli {
 namespace {
 
-// JSON has no NaN: unmeasured values are null.
-nlohmann::ordered_json Number(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-}
-
 nlohmann::ordered_json Errors(const refine::MotionErrors& e) {
   return nlohmann::ordered_json{{"frames", e.frames},
-                                {"mpjpe_mm", Number(e.mpjpe_mm)},
-                                {"body_mpjpe_mm", Number(e.body_mpjpe_mm)},
-                                {"hand_mpjpe_mm", Number(e.hand_mpjpe_mm)},
-                                {"accel_error_mm", Number(e.accel_error_mm)},
-                                {"finger_off_axis_deg", Number(e.finger_off_axis_deg)},
-                                {"axis_error_deg", Number(e.axis_error_deg)}};
+                                {"mpjpe_mm", JsonNumber(e.mpjpe_mm)},
+                                {"body_mpjpe_mm", JsonNumber(e.body_mpjpe_mm)},
+                                {"hand_mpjpe_mm", JsonNumber(e.hand_mpjpe_mm)},
+                                {"accel_error_mm", JsonNumber(e.accel_error_mm)},
+                                {"finger_off_axis_deg", JsonNumber(e.finger_off_axis_deg)},
+                                {"axis_error_deg", JsonNumber(e.axis_error_deg)}};
 }
 
 }  // namespace
@@ -69,7 +64,8 @@ int RunCompare(int argc, char** argv) {
     out["actor_frames"] = r.actor_frames;
     out["actor_assignment_accuracy"] = r.actor_assignment_accuracy;
     out["two_actor_sequences"] = r.two_actor_sequences;
-    out["actor_order_accuracy"] = Number(r.two_actor_sequences > 0 ? r.actor_order_accuracy : NAN);
+    out["actor_order_accuracy"] =
+        JsonNumber(r.two_actor_sequences > 0 ? r.actor_order_accuracy : NAN);
     out["missing_names"] = r.missing_names;
     if (per_sequence) {
       nlohmann::ordered_json rows = nlohmann::ordered_json::array();

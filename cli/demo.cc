@@ -176,15 +176,12 @@ int RunDemo(int argc, char** argv) {
     t = Clock::now();
     spdlog::info("[5/7] compare dataset.h5 with the truth");
     const prep::CompareReport cr = prep::CompareDatasets(truth, dataset);
-    auto number = [](double v) {
-      return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-    };
     report["compare"] = {{"matched", cr.matched},
-                         {"mpjpe_mm", number(cr.errors.mpjpe_mm)},
-                         {"body_mpjpe_mm", number(cr.errors.body_mpjpe_mm)},
-                         {"hand_mpjpe_mm", number(cr.errors.hand_mpjpe_mm)},
-                         {"accel_error_mm", number(cr.errors.accel_error_mm)},
-                         {"finger_off_axis_deg", number(cr.errors.finger_off_axis_deg)},
+                         {"mpjpe_mm", JsonNumber(cr.errors.mpjpe_mm)},
+                         {"body_mpjpe_mm", JsonNumber(cr.errors.body_mpjpe_mm)},
+                         {"hand_mpjpe_mm", JsonNumber(cr.errors.hand_mpjpe_mm)},
+                         {"accel_error_mm", JsonNumber(cr.errors.accel_error_mm)},
+                         {"finger_off_axis_deg", JsonNumber(cr.errors.finger_off_axis_deg)},
                          {"actor_assignment_accuracy", cr.actor_assignment_accuracy},
                          {"seconds", Since(t)}};
 
