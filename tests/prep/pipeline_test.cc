@@ -275,7 +275,9 @@ TEST_F(PrepPipelineTest, EveryFilterRejectsWithItsReasonAndMeasuredValues) {
     const std::string words =
         c.reason == std::string("too_long") ? "filters.max_frames" : "measured: frames ";
     for (const core::Reject& x : d.rejects)
-      if (x.reason == c.reason) EXPECT_NE(x.detail.find(words), std::string::npos) << x.detail;
+      if (x.reason == c.reason) {
+        EXPECT_NE(x.detail.find(words), std::string::npos) << x.detail;
+      }
     EXPECT_EQ(r.internal_errors, 0);
   }
 }
