@@ -66,6 +66,8 @@ for src in expose vibe; do
 done
 
 echo "== peak memory, corpus x4"
+/usr/bin/time -f "%M" -o time.txt "$dsag" version > /dev/null
+echo "baseline (dsag version: the binary and its libraries, no work): rss $(($(cat time.txt) / 1024)) MiB"
 corpus expose4 expose $((per_class * 4))
 timed "expose x1 refine" 2 --in expose --out t.h5 --set filters.front_facing.mode=off
 timed "expose x4 refine" 2 --in expose4 --out t.h5 --set filters.front_facing.mode=off
