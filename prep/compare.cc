@@ -186,14 +186,14 @@ CompareReport CompareDatasets(const std::string& reference, const std::string& c
         bool ok = nearest == pair[p] && std::sqrt(nearest_d) <= options.assignment_max_distance_m;
         if (ok) {
           // The same person moves like it: root-aligned body pose close too.
-          const core::ActorMotion& r = truth[pair[p]];
+          const core::ActorMotion& mate = truth[pair[p]];
           const size_t base = static_cast<size_t>(u) * J * 3;
           double sum = 0;
           for (const int j : body) {
             double d2 = 0;
             for (int x = 0; x < 3; ++x) {
               const double d = (a.joints[base + 3 * j + x] - a.joints[base + x]) -
-                               (r.joints[base + 3 * j + x] - r.joints[base + x]);
+                               (mate.joints[base + 3 * j + x] - mate.joints[base + x]);
               d2 += d * d;
             }
             sum += std::sqrt(d2);
