@@ -1,19 +1,30 @@
-add_executable(dsag
-  main.cc
-  common.cc
-  version.cc
-  inspect.cc
-  validate.cc
-  demo.cc
-  synth.cc
-  refine.cc
-  render.cc
-  metrics.cc
-  prep.cc
-  compare.cc)
+# cli/: the dsag front end and its two companions (see cli/main.cc and
+# docs/DEVELOPING.md). A command lives in the executable that links only what
+# it needs, so `dsag inspect` never loads libtorch or OpenCV's codecs.
+add_library(dsag_cli_common STATIC common.cc companion.cc)
+target_link_libraries(dsag_cli_common PUBLIC
+  dsag_compile_options dsag_core CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb spdlog::spdlog)
+
+# dsag: no libtorch, no OpenCV.
+add_executable(dsag main.cc inspect.cc validate.cc synth.cc refine.cc metrics.cc prep.cc compare.cc)
+target_compile_definitions(dsag PRIVATE DSAG_CLI_ROLE=front)
 target_link_libraries(dsag PRIVATE
-  dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics dsag_model dsag_render
-  CLI11::CLI11 nlohmann_json::nlohmann_json)
+  dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_metrics)
+
+# dsag-render: OpenCV (video and image codecs).
+add_executable(dsag-render main.cc render.cc)
+target_compile_definitions(dsag-render PRIVATE DSAG_CLI_ROLE=render)
+target_link_libraries(dsag-render PRIVATE dsag_cli_common dsag_core dsag_formats dsag_render)
+
+# dsag-torch: libtorch, and everything the whole-chain demo calls.
+add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc)
+target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch)
+target_link_libraries(dsag-torch PRIVATE
+  dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics
+  dsag_model dsag_render)
 if(DSAG_WITH_TORCH)
-  target_compile_definitions(dsag PRIVATE DSAG_WITH_TORCH=1)
+  target_compile_definitions(dsag-torch PRIVATE DSAG_WITH_TORCH=1)
 endif()
+
+# Building dsag builds the companions: the front end is not whole without them.
+add_dependencies(dsag dsag-render dsag-torch)

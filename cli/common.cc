@@ -12,9 +12,14 @@
 #include "core/error.h"
 #include "core/logging.h"
 #include "core/version.h"
-#include "model/torch_runtime.h"
 
 namespace dsag::cli {
+
+namespace {
+void (*g_threads_hook)(int) = nullptr;
+}  // namespace
+
+void SetThreadsHook(void (*hook)(int)) { g_threads_hook = hook; }
 
 struct Runtime::Impl {
   std::unique_ptr<tbb::global_control> control;
@@ -33,7 +38,7 @@ Runtime::Runtime(const CommonOptions& options) : impl_(new Impl) {
   threads_ = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
   impl_->control =
       std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads_);
-  model::SetTorchThreads(threads_);
+  if (g_threads_hook != nullptr) g_threads_hook(threads_);
   // Logs go to stderr: stdout carries only a command's results (JSON, text).
   core::SetupLogging(options.quiet ? -1 : options.verbosity);
 }

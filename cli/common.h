@@ -22,6 +22,10 @@ struct CommonOptions {
 
 void AddCommonOptions(CLI::App* app, CommonOptions* options);
 
+// A function Runtime calls with the thread count, for libraries only some
+// executables link (dsag-torch sets libtorch's threads through it).
+void SetThreadsHook(void (*hook)(int));
+
 // Applies the thread count to oneTBB and libtorch for the lifetime of the
 // object and sets up logging. Create it after parsing.
 class Runtime {

@@ -1,33 +1,90 @@
-// dsag <command> [options]: a table of commands, each a thin Run* function.
+// dsag <command> [options]: one front end for users, three executables
+// underneath so that a command loads only the libraries it uses.
+//
+//   dsag         the front end, and every command that needs neither libtorch
+//                nor OpenCV (inspect, validate, synth, prep, merge, compare,
+//                refine, metrics mmd|fid|diversity)
+//   dsag-render  render (OpenCV's video and image codecs)
+//   dsag-torch   version, demo, classifier (libtorch, and OpenCV for charts)
+//
+// The front end runs a companion's command by exec'ing the companion that
+// lies beside it (same folder, git-style), with the same arguments, so the
+// user sees one program. Each binary compiles this file with DSAG_CLI_ROLE
+// naming which commands it holds; see docs/DEVELOPING.md.
 #include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/companion.h"
+
+#ifndef DSAG_CLI_ROLE
+#error "DSAG_CLI_ROLE must be set (front, render or torch)"
+#endif
+#define DSAG_ROLE_front 1
+#define DSAG_ROLE_render 2
+#define DSAG_ROLE_torch 3
+#define DSAG_CAT2(a, b) a##b
+#define DSAG_CAT(a, b) DSAG_CAT2(a, b)
+#define DSAG_ROLE DSAG_CAT(DSAG_ROLE_, DSAG_CLI_ROLE)
+#if DSAG_ROLE == DSAG_ROLE_torch
+#include "model/torch_runtime.h"
+#endif
 
 namespace {
 
+using dsag::cli::Companion;
+
 struct Command {
   const char* name;
-  int (*run)(int, char**);
+  Companion home;  // the executable that holds it
+  int (*run)(int, char**);  // null where this executable is not its home
   const char* help;
 };
 
+#if DSAG_ROLE == DSAG_ROLE_front
+#define DSAG_FRONT(f) &dsag::cli::f
+#else
+#define DSAG_FRONT(f) nullptr
+#endif
+#if DSAG_ROLE == DSAG_ROLE_render
+#define DSAG_RENDER(f) &dsag::cli::f
+#else
+#define DSAG_RENDER(f) nullptr
+#endif
+#if DSAG_ROLE == DSAG_ROLE_torch
+#define DSAG_TORCH(f) &dsag::cli::f
+#else
+#define DSAG_TORCH(f) nullptr
+#endif
+
 const std::vector<Command>& Commands() {
   static const std::vector<Command> kCommands = {
-      {"version", &dsag::cli::RunVersion, "versions of dsag and its libraries; threads; device"},
-      {"inspect", &dsag::cli::RunInspect, "summary of a dataset file (classes, splits, lengths)"},
-      {"validate", &dsag::cli::RunValidate, "full integrity check of a dataset file"},
-      {"render", &dsag::cli::RunRender, "sequences as MP4 videos or contact-sheet PNGs"},
-      {"synth", &dsag::cli::RunSynth, "synthetic NTU-style corpus in ExPose/VIBE layouts + truth"},
-      {"prep", &dsag::cli::RunPrep, "ExPose/VIBE outputs -> tracked, filtered, refined dataset"},
-      {"merge", &dsag::cli::RunMerge, "join prep --shard outputs into one dataset"},
-      {"compare", &dsag::cli::RunCompare, "a dataset against a reference (mpjpe, accel, actors)"},
-      {"refine", &dsag::cli::RunRefine,
+      {"version", Companion::kTorch, DSAG_TORCH(RunVersion),
+       "versions of dsag and its libraries; threads; device"},
+      {"inspect", Companion::kFront, DSAG_FRONT(RunInspect),
+       "summary of a dataset file (classes, splits, lengths)"},
+      {"validate", Companion::kFront, DSAG_FRONT(RunValidate),
+       "full integrity check of a dataset file"},
+      {"render", Companion::kRender, DSAG_RENDER(RunRender),
+       "sequences as MP4 videos or contact-sheet PNGs"},
+      {"synth", Companion::kFront, DSAG_FRONT(RunSynth),
+       "synthetic NTU-style corpus in ExPose/VIBE layouts + truth"},
+      {"prep", Companion::kFront, DSAG_FRONT(RunPrep),
+       "ExPose/VIBE outputs -> tracked, filtered, refined dataset"},
+      {"merge", Companion::kFront, DSAG_FRONT(RunMerge),
+       "join prep --shard outputs into one dataset"},
+      {"compare", Companion::kFront, DSAG_FRONT(RunCompare),
+       "a dataset against a reference (mpjpe, accel, actors)"},
+      {"refine", Companion::kFront, DSAG_FRONT(RunRefine),
        "re-refine a dataset (temporal smoothness, single-axis fingers)"},
-      {"metrics", &dsag::cli::RunMetrics, "mmd | fid | diversity on plain arrays"},
-      {"demo", &dsag::cli::RunDemo, "the whole chain on a built-in synthetic corpus"},
+      {"classifier", Companion::kTorch, DSAG_TORCH(RunClassifier),
+       "describe | train | eval | features | import | export: the skeleton classifier"},
+      {"metrics", Companion::kFront, DSAG_FRONT(RunMetrics), "mmd | fid | diversity on plain arrays"},
+      {"demo", Companion::kTorch, DSAG_TORCH(RunDemo),
+       "the whole chain on a built-in synthetic corpus"},
   };
   return kCommands;
 }
@@ -38,9 +95,24 @@ void PrintUsage(std::FILE* out) {
   std::fprintf(out, "\n'dsag <command> --help' describes a command's options.\n");
 }
 
+int Run(const Command& c, int argc, char** argv) {
+  // argv[0] is the command's name from here on.
+  if (c.run != nullptr) return c.run(argc, argv);
+  return dsag::cli::ExecCompanion(c.home, argc, argv);
+}
+
+const Command* Find(const std::string& name) {
+  for (const auto& c : Commands())
+    if (name == c.name) return &c;
+  return nullptr;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+#if DSAG_ROLE == DSAG_ROLE_torch
+  dsag::cli::SetThreadsHook(&dsag::model::SetTorchThreads);
+#endif
   if (argc < 2) {
     PrintUsage(stderr);
     return 1;
@@ -50,9 +122,12 @@ int main(int argc, char** argv) {
     PrintUsage(stdout);
     return 0;
   }
-  if (name == "--version") return dsag::cli::RunVersion(1, argv + 1);
-  for (const auto& c : Commands())
-    if (name == c.name) return c.run(argc - 1, argv + 1);
+  if (name == "--version") {
+    static char version[] = "version";
+    argv[1] = version;
+    return Run(*Find("version"), argc - 1, argv + 1);
+  }
+  if (const Command* c = Find(name)) return Run(*c, argc - 1, argv + 1);
   std::fprintf(stderr, "dsag: unknown command '%s'\n\n", name.c_str());
   PrintUsage(stderr);
   return 1;
