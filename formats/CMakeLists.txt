@@ -6,6 +6,8 @@ dsag_library(formats
     dataset.cc
     dataset_validate.cc
     dataset_summary.cc
+    split.cc
+    torch_state_dict.cc
     config.cc
     pickle_writer.cc
     pickle_reader.cc
