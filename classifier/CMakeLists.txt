@@ -1,7 +1,20 @@
-# classifier/: the built-in skeleton classifier (libtorch). Sources arrive
-# with that capability.
-add_library(dsag_classifier INTERFACE)
-target_link_libraries(dsag_classifier INTERFACE dsag_core dsag_formats)
+# classifier/: the built-in skeleton classifier. graph, arch and input are
+# plain C++ (commands and metrics use them without libtorch); the networks,
+# training and checkpoints need libtorch.
+dsag_library(classifier_base SOURCES graph.cc arch.cc input.cc DEPS dsag_core)
 if(DSAG_WITH_TORCH)
-  target_link_libraries(dsag_classifier INTERFACE ${TORCH_LIBRARIES})
+  dsag_library(classifier
+    SOURCES ctrgcn.cc checkpoint.cc data.cc train.cc
+    DEPS dsag_classifier_base dsag_core dsag_formats TBB::tbb nlohmann_json::nlohmann_json
+         ${TORCH_LIBRARIES})
+  target_precompile_headers(dsag_classifier PRIVATE <torch/torch.h>)
+  # The eval path's batched small matrix products call OpenBLAS directly.
+  find_path(DSAG_OPENBLAS_INCLUDE_DIR cblas.h
+            PATH_SUFFIXES openblas-pthread openblas x86_64-linux-gnu/openblas-pthread REQUIRED)
+  find_library(DSAG_OPENBLAS_LIBRARY NAMES openblas REQUIRED)
+  target_include_directories(dsag_classifier SYSTEM PRIVATE ${DSAG_OPENBLAS_INCLUDE_DIR})
+  target_link_libraries(dsag_classifier PUBLIC ${DSAG_OPENBLAS_LIBRARY})
+else()
+  add_library(dsag_classifier INTERFACE)
+  target_link_libraries(dsag_classifier INTERFACE dsag_classifier_base)
 endif()

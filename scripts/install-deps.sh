@@ -17,7 +17,7 @@ PACKAGES=(
   libyaml-cpp-dev libspdlog-dev libfmt-dev nlohmann-json3-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   # interop tests only: the real producers of the files we read
-  python3 python3-numpy python3-joblib python3-h5py python3-scipy
+  python3 python3-numpy python3-joblib python3-h5py python3-scipy python3-torch
 )
 
 export DEBIAN_FRONTEND=noninteractive

@@ -1,0 +1,55 @@
+#include "classifier/arch.h"
+
+#include "core/error.h"
+
+namespace dsag::classifier {
+
+std::string ArchSpec::Check() const {
+  if (channels.empty()) return "channels is empty";
+  if (channels.size() != strides.size()) return "channels and strides differ in length";
+  for (size_t i = 0; i < channels.size(); ++i) {
+    // MultiScale_TemporalConv splits the output into 4 branches; CTRGC's
+    // relation channels are in/8 (in = the previous unit's output).
+    if (channels[i] <= 0 || channels[i] % 8 != 0)
+      return "channels[" + std::to_string(i) + "] = " + std::to_string(channels[i]) +
+             ": expected a positive multiple of 8";
+    if (strides[i] != 1 && strides[i] != 2)
+      return "strides[" + std::to_string(i) + "] = " + std::to_string(strides[i]) +
+             ": expected 1 or 2";
+  }
+  if (in_channels != 3) return "in_channels must be 3 (x, y, z)";
+  if (num_person < 1 || num_person > 8) return "num_person must be in 1..8";
+  if (window < 8 || window > 4096) return "window must be in 8..4096";
+  if (!(dropout >= 0.0 && dropout < 1.0)) return "dropout must be in [0, 1)";
+  return "";
+}
+
+ArchSpec CtrGcnSpec() {
+  ArchSpec s;
+  s.arch = "ctrgcn";
+  s.channels = {64, 64, 64, 64, 128, 128, 128, 256, 256, 256};
+  s.strides = {1, 1, 1, 1, 2, 1, 1, 2, 1, 1};
+  return s;
+}
+
+ArchSpec CtrGcnLiteSpec() {
+  ArchSpec s;
+  s.arch = "ctrgcn-lite";
+  // Four units, the first strided, on 32 frames: the shape that reached the
+  // accuracy target on the synthetic corpus at CPU speed
+  // (docs/CLASSIFIER.md, docs/BENCHMARKS.md).
+  s.channels = {16, 32, 32, 64};
+  s.strides = {2, 1, 2, 1};
+  s.window = 32;
+  return s;
+}
+
+std::vector<std::string> ArchNames() { return {"ctrgcn", "ctrgcn-lite"}; }
+
+ArchSpec SpecFromName(const std::string& arch) {
+  if (arch == "ctrgcn") return CtrGcnSpec();
+  if (arch == "ctrgcn-lite") return CtrGcnLiteSpec();
+  throw core::UsageError("--arch: '" + arch + "' is not an architecture; expected ctrgcn or ctrgcn-lite");
+}
+
+}  // namespace dsag::classifier

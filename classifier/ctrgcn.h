@@ -1,0 +1,66 @@
+// CTR-GCN (Chen et al., ICCV 2021) in libtorch, module for module as
+// Uason-Chen/CTR-GCN model/ctrgcn.py builds it, with the same parameter and
+// buffer names ("l1.gcn1.convs.0.conv1.weight", "l5.tcn1.branches.2.4.bn...",
+// "data_bn.running_mean", "fc.weight"), so a state_dict saved by the
+// reference loads here and ours loads there.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <utility>
+#include <vector>
+
+#include "classifier/arch.h"
+
+namespace dsag::classifier {
+
+// The output of a forward pass: logits (N, classes) and the pooled features
+// (N, C_last) before the final linear layer (the features FID uses).
+struct Output {
+  torch::Tensor logits;
+  torch::Tensor features;
+};
+
+class CtrGcnImpl : public torch::nn::Module {
+ public:
+  // `graph`: (3, V, V) from SpatialGraph; V = num_point.
+  CtrGcnImpl(const ArchSpec& spec, int num_class, int num_point, const std::vector<float>& graph);
+
+  // x: (N, C=3, T, V, M) float32.
+  Output Forward(const torch::Tensor& x);
+  torch::Tensor forward(const torch::Tensor& x) { return Forward(x).logits; }
+
+  const ArchSpec& spec() const { return spec_; }
+  int num_class() const { return num_class_; }
+  int num_point() const { return num_point_; }
+
+  // Trainable parameters (buffers not counted), as sum(p.numel()) over
+  // model.parameters() in the reference.
+  int64_t NumParameters() const;
+  // Multiply-accumulates of one forward pass on one sample (N = 1, T = window).
+  int64_t MacsPerSample() const;
+
+ private:
+  ArchSpec spec_;
+  int num_class_ = 0;
+  int num_point_ = 0;
+  torch::nn::BatchNorm1d data_bn_{nullptr};
+  std::vector<std::shared_ptr<torch::nn::Module>> units_;
+  torch::nn::Linear fc_{nullptr};
+  torch::nn::Dropout drop_{nullptr};
+};
+TORCH_MODULE(CtrGcn);
+
+// Whether eval-mode forward passes take the reordered, batch-norm-folded
+// path (the default; the same function to float rounding) or the reference's
+// op order (for tests).
+void SetFastEval(bool enabled);
+
+// The reference's initialisation (conv_init, bn_init, weights_init,
+// fc ~ N(0, 2/num_class)), drawn from libtorch's generator: seed it first.
+void InitLikeReference(CtrGcnImpl& model);
+
+// Every parameter and buffer by its reference name, in registration order.
+std::vector<std::pair<std::string, torch::Tensor>> NamedState(torch::nn::Module& module);
+
+}  // namespace dsag::classifier

@@ -1,0 +1,54 @@
+// The classifier's input: joints of one sequence, (T_src, P, J, 3) in metres,
+// turned into CTR-GCN's (C = 3, T = window, V = J, M) sample the way
+// Uason-Chen/CTR-GCN's data pipeline does (seq_transformation.py centring,
+// feeders/tools.py valid_crop_resize and random_rot). No libtorch types: the
+// same code serves training, evaluation, features and metrics.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/skeleton.h"
+
+namespace dsag::classifier {
+
+struct InputTransform {
+  int window = 64;          // T of the sample
+  int num_person = 2;       // M; actors beyond it are dropped, missing ones zero
+  int center_joint = 1;     // actor 1's joint the sample is centred on, at its first frame
+  // Training crop: a ratio drawn uniformly in [crop_min, crop_max] of the
+  // frames, never below `window` frames (nor above all of them); evaluation
+  // takes the centred crop_eval ratio. Then linear resize to `window`
+  // (F.interpolate bilinear, align_corners=False, along time).
+  double crop_min = 0.5, crop_max = 1.0, crop_eval = 0.95;
+  // Training rotation: angles uniform in ±rotation radians about x, y and z,
+  // R = Rz·Ry·Rx as random_rot builds it; 0 turns it off.
+  double rotation = 0.3;
+
+  std::string Check() const;
+};
+
+// The transform for a skeleton: centred on spine_mid (ntu25) or spine1 (the
+// SMPL family), CTR-GCN's joint 2 of NTU's 1-based Kinect order.
+InputTransform DefaultTransform(const core::Skeleton& skeleton, int window, int num_person);
+
+// One sequence's joints: frames × actors × joints × 3, C order.
+struct JointsView {
+  const float* data = nullptr;
+  int frames = 0;
+  int actors = 0;
+  int joints = 0;
+};
+
+// Writes the (3, window, J, M) sample, C order, into `out` (3·window·J·M
+// floats). `train` draws the crop and rotation from a generator seeded with
+// `key` (so a sample's augmentation depends on (seed, epoch, index) only,
+// never on threads); evaluation is deterministic and ignores `key`.
+void BuildSample(const JointsView& joints, const InputTransform& transform, bool train,
+                 uint64_t key, float* out);
+
+// A generator key for sample `index` in `epoch` of a run seeded with `seed`.
+uint64_t SampleKey(uint64_t seed, int64_t epoch, int64_t index);
+
+}  // namespace dsag::classifier

@@ -1,0 +1,20 @@
+# dsag classifier train: the CPU-sized default (ctrgcn-lite). Every key is
+# classifier/train.h's TrainOptions; configs/classifier_ctrgcn.yaml holds the
+# paper's schedule for the full network. The test
+# ClassifierConfigTest.ShippedConfigsLoad keeps these files loadable.
+arch: ctrgcn-lite
+epochs: 40
+batch_size: 16
+# SGD, Nesterov momentum, CTR-GCN's schedule: linear warm-up, then x lr_decay
+# after each of lr_steps.
+base_lr: 0.1
+momentum: 0.9
+nesterov: true
+weight_decay: 0.0004
+warmup_epochs: 5
+lr_steps: [25, 35]
+lr_decay: 0.1
+val_fraction: 0.1    # of the training split, stratified; picks the best epoch
+window: 0            # 0: the architecture's (ctrgcn-lite 32 frames, ctrgcn 64)
+dropout: 0.0
+seed: 0

@@ -1,0 +1,105 @@
+#include "classifier/input.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/skeleton.h"
+
+namespace dsag::classifier {
+namespace {
+
+// (frames, actors, J, 3) where joint j of actor p at frame t is
+// (t + 100 p, j, 0.5 t).
+std::vector<float> Ramp(int frames, int actors, int joints) {
+  std::vector<float> v;
+  for (int t = 0; t < frames; ++t)
+    for (int p = 0; p < actors; ++p)
+      for (int j = 0; j < joints; ++j) {
+        v.push_back(t + 100.0f * p);
+        v.push_back(static_cast<float>(j));
+        v.push_back(0.5f * t);
+      }
+  return v;
+}
+
+float Sample(const std::vector<float>& s, const InputTransform& tr, int v, int c, int t, int j, int m) {
+  return s[((static_cast<size_t>(c) * tr.window + t) * v + j) * tr.num_person + m];
+}
+
+TEST(InputTransformTest, DefaultCentreIsSpineMidOrSpine1) {
+  EXPECT_EQ(DefaultTransform(core::SkeletonFromId("ntu25"), 64, 2).center_joint, 1);
+  EXPECT_EQ(DefaultTransform(core::SkeletonFromId("smplh52"), 64, 2).center_joint, 3);
+  EXPECT_EQ(DefaultTransform(core::SkeletonFromId("smpl24"), 64, 2).center_joint, 3);
+}
+
+TEST(InputTransformTest, EvalCropsTheCentreAndResizesLikeInterpolateAlignCornersFalse) {
+  const int frames = 100, V = 4;
+  InputTransform tr;
+  tr.window = 16;
+  tr.num_person = 2;
+  tr.center_joint = 1;
+  const std::vector<float> joints = Ramp(frames, 1, V);
+  std::vector<float> out(3 * tr.window * V * tr.num_person);
+  BuildSample({joints.data(), frames, 1, V}, tr, false, 0, out.data());
+  // crop_eval 0.95: bias int(0.05 * 100 / 2) = 2, 96 frames from frame 2.
+  // F.interpolate: src = (t + 0.5) * 96 / 16 - 0.5, a ramp stays a ramp.
+  for (int t = 0; t < tr.window; ++t) {
+    const double src = (t + 0.5) * 96.0 / 16 - 0.5;
+    const double frame = 2 + src;  // x of actor 1 = frame index
+    // Centred on joint 1 at frame 0: x - 0, y - 1, z - 0.
+    EXPECT_NEAR(Sample(out, tr, V, 0, t, 2, 0), frame, 1e-4) << t;
+    EXPECT_NEAR(Sample(out, tr, V, 1, t, 2, 0), 1.0, 1e-6);
+    EXPECT_NEAR(Sample(out, tr, V, 2, t, 2, 0), 0.5 * frame, 1e-4);
+    // A one-actor sequence leaves the second slot zero.
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(Sample(out, tr, V, c, t, 2, 1), 0.0f);
+  }
+}
+
+TEST(InputTransformTest, TrainingAugmentationDependsOnTheKeyOnlyAndKeepsDistances) {
+  const int frames = 80, V = 3;
+  InputTransform tr;
+  tr.window = 32;
+  tr.num_person = 2;
+  tr.center_joint = 0;
+  const std::vector<float> joints = Ramp(frames, 2, V);
+  const JointsView view{joints.data(), frames, 2, V};
+  const size_t n = 3 * tr.window * V * tr.num_person;
+  std::vector<float> a(n), b(n), c(n);
+  BuildSample(view, tr, true, SampleKey(7, 3, 11), a.data());
+  BuildSample(view, tr, true, SampleKey(7, 3, 11), b.data());
+  BuildSample(view, tr, true, SampleKey(7, 4, 11), c.data());
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+  // A rotation keeps the distance between joints 0 and 2 of actor 1 (2 in y)
+  // in every frame.
+  for (int t = 0; t < tr.window; ++t) {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = Sample(a, tr, V, k, t, 2, 0) - Sample(a, tr, V, k, t, 0, 0);
+      d2 += d * d;
+    }
+    EXPECT_NEAR(std::sqrt(d2), 2.0, 1e-4);
+  }
+}
+
+TEST(InputTransformTest, ShortSequencesAreStretchedNotCroppedBelowTheWindow) {
+  const int frames = 10, V = 2;
+  InputTransform tr;
+  tr.window = 32;
+  tr.center_joint = 0;
+  const std::vector<float> joints = Ramp(frames, 1, V);
+  std::vector<float> out(3 * tr.window * V * tr.num_person);
+  BuildSample({joints.data(), frames, 1, V}, tr, true, SampleKey(0, 0, 0), out.data());
+  // All 10 frames are kept (cropped length = min(max(floor(10 p), 32), 10)):
+  // x spans 0..9 before rotation, so |x| of joint 0 stays within 9 · (1 + eps).
+  float lo = 1e9f, hi = -1e9f;
+  for (int t = 0; t < tr.window; ++t) {
+    lo = std::min(lo, Sample(out, tr, V, 1, t, 0, 0));
+    hi = std::max(hi, Sample(out, tr, V, 1, t, 0, 0));
+  }
+  EXPECT_LT(hi - lo, 9.5f);
+}
+
+}  // namespace
+}  // namespace dsag::classifier
