@@ -23,3 +23,10 @@ target_link_libraries(dataset_read_bench PRIVATE dsag_formats benchmark::benchma
 # prints the raw / savgol / one-euro / ceres table (refine/).
 add_executable(refine_bench refine_bench.cc)
 target_link_libraries(refine_bench PRIVATE dsag_refine dsag_prep benchmark::benchmark)
+
+# Classifier features / training throughput (classifier/);
+# bench/classifier_vs_pytorch.sh runs it beside PyTorch eager.
+if(DSAG_WITH_TORCH)
+  add_executable(classifier_bench classifier_bench.cc)
+  target_link_libraries(classifier_bench PRIVATE dsag_compile_options dsag_classifier)
+endif()

@@ -15,5 +15,6 @@ int RunMetrics(int argc, char** argv);
 int RunPrep(int argc, char** argv);
 int RunMerge(int argc, char** argv);
 int RunCompare(int argc, char** argv);
+int RunClassifier(int argc, char** argv);
 
 }  // namespace dsag::cli

@@ -30,6 +30,8 @@
 #define DSAG_CAT(a, b) DSAG_CAT2(a, b)
 #define DSAG_ROLE DSAG_CAT(DSAG_ROLE_, DSAG_CLI_ROLE)
 #if DSAG_ROLE == DSAG_ROLE_torch
+#include <malloc.h>
+
 #include "model/torch_runtime.h"
 #endif
 
@@ -111,6 +113,13 @@ const Command* Find(const std::string& name) {
 
 int main(int argc, char** argv) {
 #if DSAG_ROLE == DSAG_ROLE_torch
+  // libtorch allocates and frees activations of tens of MB every layer.
+  // glibc serves those with fresh mmaps (and trims freed heap), so every
+  // layer faulted in zeroed pages again: 85% of CTR-GCN inference time here
+  // was page faults in the kernel. Keep large blocks in the heap instead.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TOP_PAD, 64 << 20);
   dsag::cli::SetThreadsHook(&dsag::model::SetTorchThreads);
 #endif
   if (argc < 2) {
