@@ -207,8 +207,22 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
     if (!std::filesystem::exists(last_path))
       throw core::InputError(last_path, "", "--resume: no checkpoint of an earlier run here");
     LoadedClassifier last = LoadClassifier(last_path);
+    // The same data and config, except that a resumed run may go on for
+    // more epochs than the interrupted one planned.
+    const auto without_epochs = [](const std::string& yaml) {
+      std::string out;
+      size_t p = 0;
+      while (p < yaml.size()) {
+        size_t q = yaml.find('\n', p);
+        if (q == std::string::npos) q = yaml.size();
+        const std::string line = yaml.substr(p, q - p);
+        if (line.rfind("epochs:", 0) != 0) out += line + "\n";
+        p = q + 1;
+      }
+      return out;
+    };
     if (last.info.dataset_checksum != info.dataset_checksum ||
-        last.info.training.value("config", std::string()) != config_yaml)
+        without_epochs(last.info.training.value("config", std::string())) != without_epochs(config_yaml))
       throw core::InputError(SidecarPath(last_path), "training",
                              "--resume: the checkpoint was trained on other data or another config");
     ImportState(*model, ExportState(*last.model), last_path);
@@ -217,6 +231,9 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
     summary.best_epoch = last.info.results.value("best_epoch", 0);
     summary.best_val_accuracy = last.info.results.value("best_val_accuracy", 0.0);
     start_epoch = static_cast<int>(summary.log.size());
+    if (start_epoch > o.epochs)
+      throw core::UsageError("--resume: the checkpoint has " + std::to_string(start_epoch) +
+                             " epochs, more than --epochs " + std::to_string(o.epochs));
     spdlog::info("resuming after epoch {}", start_epoch);
   }
 
@@ -301,6 +318,13 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
     if (on_epoch) on_epoch(e);
   }
   bar.Finish();
+  // The best epoch's sidecar carries the whole run's log too.
+  LoadedClassifier best = LoadClassifier(out);
+  best.info.results["epochs_done"] = static_cast<int>(summary.log.size());
+  best.info.results["best_epoch"] = summary.best_epoch;
+  best.info.results["best_val_accuracy"] = summary.best_val_accuracy;
+  best.info.results["log"] = LogJson(summary.log);
+  SaveClassifier(out, *best.model, best.info);
   return summary;
 }
 

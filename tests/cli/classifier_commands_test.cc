@@ -1,0 +1,195 @@
+// dsag classifier as a user runs it: train, eval, features, export, import,
+// describe, resume, and the errors a user meets.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "formats/dataset.h"
+#include "formats/npy.h"
+#include "formats/torch_state_dict.h"
+#include "tests/cli/run_dsag.h"
+#include "tests/cli/tiny_dataset.h"
+
+namespace dsag::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// 3 classes x 6 sequences, the cross_subject split alternating.
+std::string WriteData(const TempDir& dir, const std::string& name, std::vector<int> ids = {1, 2, 58}) {
+  core::Dataset d = TinyDataset(6, 40);
+  d.class_source_ids = ids;
+  for (auto& s : d.sequences) {
+    const uint8_t part = s.splits.at("xsub");
+    s.splits.clear();
+    s.splits["cross_subject"] = part;
+  }
+  const std::string path = dir.File(name);
+  formats::WriteDataset(path, d);
+  return path;
+}
+
+class ClassifierCommandsTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    data_ = WriteData(*dir_, "data.h5");
+    const CommandResult r = RunDsag({"classifier", "train", "--data", data_, "--split", "xsub",
+                                     "--epochs", "2", "--set", "batch_size=4", "--out",
+                                     dir_->File("clf.pt"), "--json", "--threads", "2"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    train_ = nlohmann::json::parse(r.out);
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  static TempDir* dir_;
+  static std::string data_;
+  static nlohmann::json train_;
+};
+TempDir* ClassifierCommandsTest::dir_ = nullptr;
+std::string ClassifierCommandsTest::data_;
+nlohmann::json ClassifierCommandsTest::train_;
+
+TEST_F(ClassifierCommandsTest, TrainWritesWeightsSidecarLogAndCurves) {
+  EXPECT_EQ(train_["epochs"], 2);
+  EXPECT_EQ(train_["train_samples"].get<int>() + train_["val_samples"].get<int>(), 9);
+  EXPECT_EQ(train_["test_samples"], 9);
+  const double top1 = train_["best_test_top1"];
+  EXPECT_GE(top1, 0.0);
+  EXPECT_LE(top1, 1.0);
+  for (const char* f : {"clf.pt", "clf.json", "clf.last.pt", "clf.last.json", "clf.last.optim.pt",
+                        "clf.log.csv", "clf.curves.png"})
+    EXPECT_TRUE(fs::exists(dir_->File(f))) << f;
+  const nlohmann::json side = nlohmann::json::parse(Slurp(dir_->File("clf.json")));
+  EXPECT_EQ(side["format"], "dsag-classifier");
+  EXPECT_EQ(side["arch"], "ctrgcn-lite");
+  EXPECT_EQ(side["topology"], "smplh52");
+  EXPECT_EQ(side["classes"].size(), 3u);
+  EXPECT_EQ(side["classes"][2]["source_id"], 58);
+  EXPECT_EQ(side["transform"]["center_joint_name"], "spine1");
+  EXPECT_EQ(side["results"]["log"].size(), 2u);
+  EXPECT_TRUE(side["results"].contains("best_test_top1"));
+  EXPECT_EQ(Slurp(dir_->File("clf.log.csv")).substr(0, 6), "epoch,");
+  EXPECT_EQ(Slurp(dir_->File("clf.curves.png")).substr(1, 3), "PNG");
+}
+
+TEST_F(ClassifierCommandsTest, EvalPrintsOneJsonObjectAndWritesTheConfusion) {
+  const CommandResult r = RunDsag({"classifier", "eval", "--data", data_, "--split", "xsub:test",
+                                   "--model", dir_->File("clf.pt"), "--out", dir_->File("eval"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["n"], 9);
+  EXPECT_GE(j["top5"].get<double>(), j["top1"].get<double>());
+  EXPECT_DOUBLE_EQ(j["top5"].get<double>(), 1.0);  // 3 classes
+  EXPECT_DOUBLE_EQ(j["top1"].get<double>(), train_["best_test_top1"].get<double>());
+  const std::string confusion = Slurp(dir_->File("eval/confusion.csv"));
+  EXPECT_EQ(std::count(confusion.begin(), confusion.end(), '\n'), 4);
+  EXPECT_TRUE(fs::exists(dir_->File("eval/per_class.png")));
+}
+
+TEST_F(ClassifierCommandsTest, FeaturesAreDeterministicAndShapedNByC) {
+  for (const char* name : {"f1.npy", "f2.npy"}) {
+    const CommandResult r = RunDsag({"classifier", "features", "--data", data_, "--split", "all",
+                                     "--model", dir_->File("clf.pt"), "--out", dir_->File(name),
+                                     "--logits", dir_->File(std::string("l") + name)});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const formats::NpyArray f = formats::ReadNpy(dir_->File("f1.npy"));
+  EXPECT_EQ(f.shape, (std::vector<int64_t>{18, 64}));
+  EXPECT_EQ(formats::ReadNpy(dir_->File("lf1.npy")).shape, (std::vector<int64_t>{18, 3}));
+  EXPECT_EQ(Slurp(dir_->File("f1.npy")), Slurp(dir_->File("f2.npy")));
+}
+
+TEST_F(ClassifierCommandsTest, ExportAndImportRoundTripAndImportChecksTheClasses) {
+  const CommandResult e = RunDsag({"classifier", "export", dir_->File("clf.pt"), "--out", dir_->File("sd.pt")});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  const auto tensors = formats::ReadTorchStateDict(dir_->File("sd.pt"));
+  bool fc = false;
+  for (const auto& t : tensors)
+    if (t.name == "fc.weight") fc = t.shape == std::vector<int64_t>{3, 64};
+  EXPECT_TRUE(fc);
+  // Rows are source ids 1, 2, 3: class 58 of data.h5 has no row.
+  const CommandResult bad = RunDsag({"classifier", "import", "--pytorch", dir_->File("sd.pt"), "--arch",
+                                     "ctrgcn-lite", "--topology", "smplh52", "--classes-from", data_,
+                                     "--out", dir_->File("imp.pt")});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("'shake hands' (source id 58) has no row"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir_->File("imp.pt")));
+  const std::string ids123 = WriteData(*dir_, "ids123.h5", {1, 2, 3});
+  const CommandResult ok = RunDsag({"classifier", "import", "--pytorch", dir_->File("sd.pt"), "--arch",
+                                    "ctrgcn-lite", "--topology", "smplh52", "--classes-from", ids123,
+                                    "--out", dir_->File("imp.pt")});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  const CommandResult f = RunDsag({"classifier", "features", "--data", ids123, "--split", "all",
+                                   "--model", dir_->File("imp.pt"), "--out", dir_->File("fi.npy")});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const CommandResult g = RunDsag({"classifier", "features", "--data", data_, "--split", "all",
+                                   "--model", dir_->File("clf.pt"), "--out", dir_->File("fo.npy")});
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  EXPECT_EQ(formats::ReadNpy(dir_->File("fi.npy")).ToFloat(), formats::ReadNpy(dir_->File("fo.npy")).ToFloat());
+}
+
+TEST_F(ClassifierCommandsTest, ResumeEndsWithTheWeightsOfAnUninterruptedRun) {
+  const auto train = [&](const std::string& out, const std::string& epochs, bool resume) {
+    std::vector<std::string> args = {"classifier", "train", "--data", data_, "--split", "xsub",
+                                     "--epochs", epochs, "--set", "batch_size=4", "--out", out,
+                                     "--threads", "2"};
+    if (resume) args.push_back("--resume");
+    const CommandResult r = RunDsag(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+  };
+  train(dir_->File("full.pt"), "3", false);
+  train(dir_->File("part.pt"), "2", false);
+  train(dir_->File("part.pt"), "3", true);
+  EXPECT_EQ(Slurp(dir_->File("full.last.pt")), Slurp(dir_->File("part.last.pt")));
+  EXPECT_EQ(Slurp(dir_->File("full.pt")), Slurp(dir_->File("part.pt")));
+}
+
+TEST_F(ClassifierCommandsTest, UserMistakesAreClearErrors) {
+  const CommandResult test_split = RunDsag({"classifier", "train", "--data", data_, "--split", "xsub:test",
+                                            "--out", dir_->File("x.pt")});
+  EXPECT_EQ(test_split.exit_code, 1);
+  EXPECT_NE(test_split.err.find("never on a test split"), std::string::npos) << test_split.err;
+  const CommandResult bad_split = RunDsag({"classifier", "eval", "--data", data_, "--split", "xview",
+                                           "--model", dir_->File("clf.pt")});
+  EXPECT_EQ(bad_split.exit_code, 1);
+  EXPECT_NE(bad_split.err.find("split 'cross_view'; the file has cross_subject"), std::string::npos)
+      << bad_split.err;
+  fs::copy_file(dir_->File("clf.pt"), dir_->File("lonely.pt"));
+  const CommandResult no_sidecar = RunDsag({"classifier", "eval", "--data", data_, "--model", dir_->File("lonely.pt")});
+  EXPECT_EQ(no_sidecar.exit_code, 1);
+  EXPECT_NE(no_sidecar.err.find("lonely.json"), std::string::npos) << no_sidecar.err;
+  const CommandResult ext = RunDsag({"classifier", "train", "--data", data_, "--out", dir_->File("clf.bin")});
+  EXPECT_EQ(ext.exit_code, 1);
+  EXPECT_NE(ext.err.find("NAME.pt"), std::string::npos) << ext.err;
+}
+
+TEST(ClassifierDescribeTest, PrintsTheReferenceParameterCount) {
+  const CommandResult r = RunDsag({"classifier", "describe", "--arch", "ctrgcn", "--topology", "ntu25",
+                                   "--num-classes", "120", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["parameters"], 1462092);
+}
+
+TEST(FrontEndTest, ListsEveryCommandAndLinksNeitherTorchNorOpenCv) {
+  const CommandResult r = RunDsag({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* c : {"classifier", "render", "version", "metrics", "inspect"})
+    EXPECT_NE(r.out.find(std::string("  ") + c + " "), std::string::npos) << c;
+  const std::string cmd = std::string("objdump -p '") + DSAG_BINARY_PATH +
+                          "' | grep NEEDED | grep -Ei 'torch|opencv|c10' > /dev/null";
+  EXPECT_NE(std::system(cmd.c_str()), 0) << "dsag links libtorch or OpenCV";
+  // A companion's command through the front end.
+  const CommandResult v = RunDsag({"version", "--json"});
+  ASSERT_EQ(v.exit_code, 0) << v.err;
+  EXPECT_TRUE(nlohmann::json::parse(v.out).contains("libtorch"));
+}
+
+}  // namespace
+}  // namespace dsag::testing
