@@ -16,15 +16,16 @@ add_executable(dsag-render main.cc render.cc)
 target_compile_definitions(dsag-render PRIVATE DSAG_CLI_ROLE=render)
 target_link_libraries(dsag-render PRIVATE dsag_cli_common dsag_core dsag_formats dsag_render)
 
-# dsag-torch: libtorch, and everything the whole-chain demo calls.
-add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc)
-target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch)
-target_link_libraries(dsag-torch PRIVATE
-  dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics
-  dsag_model dsag_render)
+# dsag-torch: libtorch, and everything the whole-chain demo calls. Without
+# libtorch (-DDSAG_WITH_TORCH=OFF, e.g. fuzzing builds) it is not built, and
+# its commands say so.
+add_dependencies(dsag dsag-render)
 if(DSAG_WITH_TORCH)
-  target_compile_definitions(dsag-torch PRIVATE DSAG_WITH_TORCH=1)
+  add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc)
+  target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch DSAG_WITH_TORCH=1)
+  target_link_libraries(dsag-torch PRIVATE
+    dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics
+    dsag_model dsag_render)
+  # Building dsag builds the companions: the front end is not whole without them.
+  add_dependencies(dsag dsag-torch)
 endif()
-
-# Building dsag builds the companions: the front end is not whole without them.
-add_dependencies(dsag dsag-render dsag-torch)

@@ -158,7 +158,8 @@ int Train(const TrainCli& c) {
   const classifier::TrainSummary summary = classifier::TrainClassifier(train_set, o, c.out, c.resume, yaml);
 
   // Test accuracy of the best and the last epoch, for the sidecar.
-  const std::string stem = classifier::SidecarPath(c.out).substr(0, classifier::SidecarPath(c.out).size() - 5);
+  const std::string sidecar = classifier::SidecarPath(c.out);
+  const std::string stem = sidecar.substr(0, sidecar.size() - 5);
   nlohmann::ordered_json report;
   report["out"] = c.out;
   report["arch"] = o.arch;
@@ -404,24 +405,24 @@ int RunClassifier(int argc, char** argv) {
   t->add_flag("--json", train.json, "Print one JSON object");
   AddCommonOptions(t, &common);
 
+  // eval and features read the same inputs.
+  const auto add_inputs = [&](CLI::App* sub, EvalCli* c) {
+    sub->add_option("--data", c->data, "Dataset .h5")->required();
+    sub->add_option("--split", c->split, "xsub | xset | NAME[:test|:train], or all")->capture_default_str();
+    sub->add_option("--model", c->model, "Classifier NAME.pt (with NAME.json)")->required();
+    sub->add_flag("--json", c->json, "Print one JSON object");
+    AddCommonOptions(sub, &common);
+  };
   EvalCli eval;
   CLI::App* e = app.add_subcommand("eval", "Top-1, top-5, per-class accuracy and confusion on a split");
-  e->add_option("--data", eval.data, "Dataset .h5")->required();
-  e->add_option("--split", eval.split, "xsub | xset | NAME[:test|:train], or all")->capture_default_str();
-  e->add_option("--model", eval.model, "Classifier NAME.pt (with NAME.json)")->required();
+  add_inputs(e, &eval);
   e->add_option("--out", eval.out, "Folder for confusion.csv, per_class.csv, per_class.png");
-  e->add_flag("--json", eval.json, "Print one JSON object");
-  AddCommonOptions(e, &common);
 
   EvalCli feats;
   CLI::App* f = app.add_subcommand("features", "Eval-mode features (and logits) of a split as .npy");
-  f->add_option("--data", feats.data, "Dataset .h5")->required();
-  f->add_option("--split", feats.split, "xsub | xset | NAME[:test|:train], or all")->capture_default_str();
-  f->add_option("--model", feats.model, "Classifier NAME.pt (with NAME.json)")->required();
+  add_inputs(f, &feats);
   f->add_option("--out", feats.features, "Features .npy, (N, C) float32")->required();
   f->add_option("--logits", feats.logits, "Logits .npy, (N, classes) float32");
-  f->add_flag("--json", feats.json, "Print one JSON object");
-  AddCommonOptions(f, &common);
 
   ImportCli imp;
   CLI::App* i = app.add_subcommand("import", "A PyTorch CTR-GCN state_dict -> a dsag classifier");

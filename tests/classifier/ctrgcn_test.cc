@@ -1,4 +1,5 @@
 #include "classifier/ctrgcn.h"
+#include "tests/classifier/perturb.h"
 
 #include <gtest/gtest.h>
 
@@ -82,16 +83,7 @@ TEST(CtrGcnTest, FastEvalPathEqualsTheReferenceOrder) {
   five.strides = {1, 1, 1, 1, 2};
   for (const ArchSpec& spec : {CtrGcnLiteSpec(), five}) {
     CtrGcn m = Make(spec, "smpl24", 7);
-    {
-      torch::NoGradGuard g;
-      // Non-trivial eval statistics and refinement weights.
-      for (auto& [n, t] : NamedState(*m)) {
-        if (n.find("running_mean") != std::string::npos) t.uniform_(-0.2, 0.2);
-        if (n.find("running_var") != std::string::npos) t.uniform_(0.5, 2.0);
-        if (n.find("alpha") != std::string::npos) t.fill_(0.7);
-        if (n.find("gcn1.bn.weight") != std::string::npos) t.uniform_(0.05, 0.15);
-      }
-    }
+    PerturbForEval(*m, 0.7);
     m->eval();
     const torch::Tensor x = torch::randn({3, 3, spec.window, 24, 2});
     torch::InferenceMode guard;

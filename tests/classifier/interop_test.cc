@@ -9,6 +9,7 @@
 
 #include "classifier/checkpoint.h"
 #include "classifier/ctrgcn.h"
+#include "tests/classifier/perturb.h"
 #include "formats/npy.h"
 #include "formats/torch_state_dict.h"
 #include "tests/support/test_files.h"
@@ -45,16 +46,7 @@ void RoundTrip(const ArchSpec& spec) {
   }
   torch::manual_seed(11);
   CtrGcn m = MakeNetwork(info);
-  {
-    torch::NoGradGuard g;
-    for (auto& [n, t] : NamedState(*m)) {
-      if (n.find("running_mean") != std::string::npos) t.uniform_(-0.2, 0.2);
-      if (n.find("running_var") != std::string::npos) t.uniform_(0.5, 2.0);
-      if (n.find("alpha") != std::string::npos) t.fill_(0.6);
-      // unit_gcn's bn starts at 1e-6, which would hide the graph branch.
-      if (n.find("gcn1.bn.weight") != std::string::npos) t.uniform_(0.05, 0.15);
-    }
-  }
+  PerturbForEval(*m, 0.6);
   m->eval();
   SaveClassifier(dir.File("clf.pt"), *m, info);
   const torch::Tensor x = torch::randn({3, 3, spec.window, 24, 2});
