@@ -31,8 +31,10 @@ import json, sys
 w, seed, secs = sys.argv[1], sys.argv[2], sys.argv[3]
 t = json.load(open(f"{w}/train_{seed}.json"))
 e = json.load(open(f"{w}/eval_{seed}.json"))
-fingers = {"fist_right", "count_left", "spread_both_hands", "pinch_right"}
-per = {c["class"]: round(c["accuracy"], 3) for c in e["per_class"] if c["class"] in fingers}
+# Synth's finger-only classes by source id (prep names them with NTU's table):
+# fist_right 3, count_left 9, spread_both_hands 12, pinch_right 14.
+fingers = {3: "fist_right", 9: "count_left", 12: "spread_both_hands", 14: "pinch_right"}
+per = {fingers[c["source_id"]]: round(c["accuracy"], 3) for c in e["per_class"] if c["source_id"] in fingers}
 print(f"seed {seed}: test top-1 best-on-val {t['best_test_top1']:.3f} (epoch {t['best_epoch']}), "
       f"last {t['last_test_top1']:.3f}, n {t['test_samples']}, {secs} s; finger-only classes {per}")
 PY

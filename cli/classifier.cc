@@ -253,7 +253,11 @@ int Eval(const EvalCli& c) {
   j["split"] = c.split;
   j["model"] = c.model;
   if (!c.out.empty()) {
-    std::filesystem::create_directories(c.out);
+    std::error_code ec;
+    std::filesystem::create_directories(c.out, ec);
+    if (ec || !std::filesystem::is_directory(c.out))
+      throw core::UsageError("--out " + c.out + ": cannot make this folder (" +
+                             (ec ? ec.message() : std::string("a file is in the way")) + ")");
     std::string csv = "truth\\predicted";
     for (const auto& n : clf.info.class_names) csv += "," + n;
     csv += "\n";
