@@ -128,6 +128,10 @@ void TrainOptions::Bind(formats::ConfigBinder* b) {
   b->Bind("lr_decay", &lr_decay, "factor at each lr step");
   b->Bind("val_fraction", &val_fraction, "training samples held out to pick the best epoch");
   b->Bind("window", &window, "frames of the network's input (0: the architecture's)");
+  b->Bind("channels", &channels, "channels per unit (empty: the architecture's)");
+  b->Bind("strides", &strides, "temporal stride per unit (empty: the architecture's)");
+  b->Bind("rotation", &rotation, "training rotation range, radians about each axis");
+  b->Bind("crop_min", &crop_min, "smallest training crop, as a fraction of the frames");
   b->Bind("dropout", &dropout, "dropout before the final layer");
   b->Bind("seed", &seed, "seed of initialisation, order and augmentation");
 }
@@ -144,6 +148,8 @@ std::string TrainOptions::Check() const {
   if (!(val_fraction >= 0 && val_fraction < 1)) return "val_fraction must be in [0, 1)";
   if (window != 0 && (window < 8 || window > 4096)) return "window must be 0 or in 8..4096";
   if (!(dropout >= 0 && dropout < 1)) return "dropout must be in [0, 1)";
+  if (!(rotation >= 0 && rotation <= 3.14159)) return "rotation must be in [0, pi]";
+  if (!(crop_min > 0 && crop_min <= 1)) return "crop_min must be in (0, 1]";
   if (seed < 0) return "seed must be >= 0";
   return "";
 }
@@ -160,9 +166,15 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
   ClassifierInfo info;
   info.spec = SpecFromName(o.arch);
   if (o.window > 0) info.spec.window = o.window;
+  if (!o.channels.empty()) info.spec.channels = o.channels;
+  if (!o.strides.empty()) info.spec.strides = o.strides;
+  if (const std::string why = info.spec.Check(); !why.empty())
+    throw core::UsageError("classifier config: " + why);
   info.spec.dropout = o.dropout;
   info.skeleton = set.skeleton();
   info.transform = DefaultTransform(info.skeleton, info.spec.window, info.spec.num_person);
+  info.transform.rotation = o.rotation;
+  info.transform.crop_min = o.crop_min;
   std::vector<int> class_of_label(count.size(), -1);
   for (size_t c = 0; c < count.size(); ++c) {
     if (count[c] == 0) {

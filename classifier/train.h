@@ -19,7 +19,7 @@ namespace dsag::classifier {
 // ctrgcn-lite schedule (configs/classifier_ctrgcn.yaml has the paper's).
 struct TrainOptions {
   std::string arch = "ctrgcn-lite";
-  int epochs = 30;
+  int epochs = 40;
   int batch_size = 16;
   // SGD with Nesterov momentum, CTR-GCN's schedule: linear warm-up over
   // warmup_epochs (lr · (epoch + 1) / warmup_epochs), then lr · lr_decay^k
@@ -29,12 +29,19 @@ struct TrainOptions {
   bool nesterov = true;
   double weight_decay = 4e-4;
   int warmup_epochs = 5;
-  std::vector<int> lr_steps = {20, 26};
+  std::vector<int> lr_steps = {25, 35};
   double lr_decay = 0.1;
   // Part of the training split held out to choose the best epoch (stratified
   // by class); never the test split.
   double val_fraction = 0.1;
   int window = 0;  // 0: the architecture's (ctrgcn 64, ctrgcn-lite 32)
+  // Another shape than the architecture's (empty: its own): channels and
+  // temporal stride per unit; the sidecar records what was used.
+  std::vector<int> channels, strides;
+  // Augmentation (classifier/input.h): rotation range in radians and the
+  // smallest crop ratio; CTR-GCN's are 0.3 and 0.5.
+  double rotation = 0.3;
+  double crop_min = 0.5;
   double dropout = 0.0;
   int seed = 0;
 

@@ -15,6 +15,10 @@ warmup_epochs: 5
 lr_steps: [25, 35]
 lr_decay: 0.1
 val_fraction: 0.1    # of the training split, stratified; picks the best epoch
+channels: []          # per unit; empty: the architecture's
+strides: []           # temporal stride per unit; empty: the architecture's
 window: 0            # 0: the architecture's (ctrgcn-lite 32 frames, ctrgcn 64)
+rotation: 0.3         # training rotation about each axis, radians (CTR-GCN random_rot)
+crop_min: 0.5         # smallest training crop ratio (CTR-GCN p_interval [0.5, 1])
 dropout: 0.0
 seed: 0

@@ -3,10 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <set>
 
 #include "classifier/checkpoint.h"
 #include "classifier/graph.h"
+#include "classifier/train.h"
+#include "formats/config.h"
 #include "core/error.h"
 #include "core/skeleton.h"
 #include "tests/support/test_files.h"
@@ -144,6 +147,31 @@ TEST(CheckpointTest, RefusesAStateDictThatDoesNotFitNamingTheTensors) {
     EXPECT_NE(msg.find("missing data_bn.weight"), std::string::npos) << msg;
     EXPECT_NE(msg.find("unexpected l9.extra"), std::string::npos) << msg;
     EXPECT_NE(msg.find("misshapen fc.bias (file (3), model (2))"), std::string::npos) << msg;
+  }
+}
+
+std::string SourcePath(const std::string& relative) {
+  const char* root = std::getenv("DSAG_SOURCE_DIR");
+  return std::string(root && *root ? root : ".") + "/" + relative;
+}
+
+TEST(ClassifierConfigTest, ShippedConfigsLoadAndTheLiteOneEqualsTheDefaults) {
+  TrainOptions defaults;
+  formats::ConfigBinder d;
+  defaults.Bind(&d);
+  for (const char* file : {"configs/classifier.yaml", "configs/classifier_ctrgcn.yaml"}) {
+    TrainOptions o;
+    formats::ConfigBinder b;
+    o.Bind(&b);
+    b.LoadFile(SourcePath(file));
+    EXPECT_EQ(o.Check(), "") << file;
+    if (std::string(file) == "configs/classifier.yaml") {
+      EXPECT_EQ(b.Dump(), d.Dump());
+    } else {
+      EXPECT_EQ(o.arch, "ctrgcn");
+      EXPECT_EQ(o.epochs, 65);
+      EXPECT_EQ(o.lr_steps, (std::vector<int>{35, 55}));
+    }
   }
 }
 
