@@ -3,7 +3,7 @@
 # paper's schedule for the full network. The test
 # ClassifierConfigTest.ShippedConfigsLoad keeps these files loadable.
 arch: ctrgcn-lite
-epochs: 40
+epochs: 100           # 6 steps per epoch on the 20 x 12 synthetic corpus's 100 training sequences
 batch_size: 16
 # SGD, Nesterov momentum, CTR-GCN's schedule: linear warm-up, then x lr_decay
 # after each of lr_steps.
@@ -12,13 +12,15 @@ momentum: 0.9
 nesterov: true
 weight_decay: 0.0004
 warmup_epochs: 5
-lr_steps: [25, 35]
+lr_steps: [70, 90]
 lr_decay: 0.1
 val_fraction: 0.1    # of the training split, stratified; picks the best epoch
 channels: []          # per unit; empty: the architecture's
 strides: []           # temporal stride per unit; empty: the architecture's
 window: 0            # 0: the architecture's (ctrgcn-lite 32 frames, ctrgcn 64)
-rotation: 0.3         # training rotation about each axis, radians (CTR-GCN random_rot)
-crop_min: 0.5         # smallest training crop ratio (CTR-GCN p_interval [0.5, 1])
+# Milder than CTR-GCN's 0.3 and 0.5 (configs/classifier_ctrgcn.yaml), which
+# underfit small corpora (docs/BENCHMARKS.md).
+rotation: 0.1         # training rotation about each axis, radians (CTR-GCN random_rot)
+crop_min: 0.8         # smallest training crop ratio (CTR-GCN p_interval [crop_min, 1])
 dropout: 0.0
 seed: 0
