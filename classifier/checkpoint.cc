@@ -21,6 +21,11 @@ std::string SidecarPath(const std::string& weights_path) {
   return p + ".json";
 }
 
+std::string RunStem(const std::string& weights_path) {
+  const std::string sidecar = SidecarPath(weights_path);
+  return sidecar.substr(0, sidecar.size() - 5);
+}
+
 nlohmann::ordered_json ToJson(const ClassifierInfo& info) {
   nlohmann::ordered_json j;
   j["format"] = "dsag-classifier";

@@ -36,6 +36,10 @@ struct ClassifierInfo {
 // "clf.json" for "clf.pt" (the extension replaced), "clf.json" for "clf".
 std::string SidecarPath(const std::string& weights_path);
 
+// "run/clf" for "run/clf.pt": the prefix of a training run's other files
+// (clf.last.pt, clf.log.csv, clf.curves.png).
+std::string RunStem(const std::string& weights_path);
+
 nlohmann::ordered_json ToJson(const ClassifierInfo& info);
 // InputError naming `source` and the field for a sidecar that is incomplete
 // or inconsistent.

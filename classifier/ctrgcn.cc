@@ -151,9 +151,10 @@ class UnitGcnImpl : public nn::Module {
     return torch::relu(y);
   }
   // The same function in eval mode, reordered for speed: the time mean
-  // before conv1/conv2, alpha and conv4's bias folded into one baddbmm per
-  // subset, the batch norm folded into conv3, the subsets accumulated in
-  // place, the residual's batch norm folded into its convolution.
+  // before conv1/conv2, alpha and conv4's bias folded into conv4's weights,
+  // unit_gcn's batch norm folded into conv3, the V x V products as one
+  // single-threaded sgemm per matrix (BatchedMatmulNT), the residual's batch
+  // norm folded into its convolution.
   torch::Tensor FastEval(const torch::Tensor& x) {
     const int64_t n = x.size(0), cin = x.size(1), t = x.size(2), v = x.size(3);
     const auto [scale, shift] = BnAffine(*bn);

@@ -67,7 +67,7 @@ std::string MotionSet::ContentChecksum() const {
   const std::string topo = skeleton().Id();
   h = Fnv(h, topo.data(), topo.size());
   for (size_t c = 0; c < class_names().size(); ++c) {
-    h = Fnv(h, class_names()[c].data(), class_names()[c].size() + 0);
+    h = Fnv(h, class_names()[c].data(), class_names()[c].size());
     h = Fnv(h, &class_source_ids()[c], sizeof(int));
   }
   const auto& meta = reader_.metadata();
@@ -77,7 +77,7 @@ std::string MotionSet::ContentChecksum() const {
     h = Fnv(h, &labels_[k], sizeof(int));
     h = Fnv(h, &s.num_frames, sizeof(int));
   }
-  char buf[24];
+  char buf[32];  // "fnv1a64:" + 16 hex digits + NUL
   std::snprintf(buf, sizeof(buf), "fnv1a64:%016llx", static_cast<unsigned long long>(h));
   return buf;
 }

@@ -20,11 +20,6 @@
 namespace dsag::classifier {
 namespace {
 
-std::string Stem(const std::string& out) {
-  const std::string side = SidecarPath(out);
-  return side.substr(0, side.size() - 5);
-}
-
 double LearningRate(const TrainOptions& o, int epoch0) {
   if (epoch0 < o.warmup_epochs) return o.base_lr * (epoch0 + 1) / o.warmup_epochs;
   int k = 0;
@@ -212,7 +207,7 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
                                                        .momentum(o.momentum)
                                                        .nesterov(o.nesterov)
                                                        .weight_decay(o.weight_decay));
-  const std::string stem = Stem(out);
+  const std::string stem = RunStem(out);
   const std::string last_path = stem + ".last.pt", optim_path = stem + ".last.optim.pt";
   int start_epoch = 0;
   if (resume) {

@@ -5,10 +5,15 @@ add_library(dsag_cli_common STATIC common.cc companion.cc)
 target_link_libraries(dsag_cli_common PUBLIC
   dsag_compile_options dsag_core CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb spdlog::spdlog)
 
-# dsag: no libtorch, no OpenCV.
-add_executable(dsag main.cc inspect.cc validate.cc synth.cc refine.cc metrics.cc prep.cc compare.cc)
+# dsag: the front end, the C++ runtime only (--help in about a millisecond).
+add_executable(dsag main.cc companion.cc)
 target_compile_definitions(dsag PRIVATE DSAG_CLI_ROLE=front)
-target_link_libraries(dsag PRIVATE
+target_link_libraries(dsag PRIVATE dsag_compile_options)
+
+# dsag-core: no libtorch, no OpenCV.
+add_executable(dsag-core main.cc inspect.cc validate.cc synth.cc refine.cc metrics.cc prep.cc compare.cc)
+target_compile_definitions(dsag-core PRIVATE DSAG_CLI_ROLE=core)
+target_link_libraries(dsag-core PRIVATE
   dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_metrics)
 
 # dsag-render: OpenCV (video and image codecs).
@@ -19,7 +24,7 @@ target_link_libraries(dsag-render PRIVATE dsag_cli_common dsag_core dsag_formats
 # dsag-torch: libtorch, and everything the whole-chain demo calls. Without
 # libtorch (-DDSAG_WITH_TORCH=OFF, e.g. fuzzing builds) it is not built, and
 # its commands say so.
-add_dependencies(dsag dsag-render)
+add_dependencies(dsag dsag-core dsag-render)
 if(DSAG_WITH_TORCH)
   add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc)
   target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch DSAG_WITH_TORCH=1)

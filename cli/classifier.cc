@@ -158,8 +158,7 @@ int Train(const TrainCli& c) {
   const classifier::TrainSummary summary = classifier::TrainClassifier(train_set, o, c.out, c.resume, yaml);
 
   // Test accuracy of the best and the last epoch, for the sidecar.
-  const std::string sidecar = classifier::SidecarPath(c.out);
-  const std::string stem = sidecar.substr(0, sidecar.size() - 5);
+  const std::string stem = classifier::RunStem(c.out);
   nlohmann::ordered_json report;
   report["out"] = c.out;
   report["arch"] = o.arch;

@@ -13,14 +13,14 @@ namespace dsag::cli {
 
 const char* CompanionName(Companion c) {
   switch (c) {
-    case Companion::kFront:
-      return "dsag";
+    case Companion::kCore:
+      return "dsag-core";
     case Companion::kRender:
       return "dsag-render";
     case Companion::kTorch:
       return "dsag-torch";
   }
-  return "dsag";
+  return "dsag-core";
 }
 
 std::string CompanionPath(Companion c) {

@@ -6,9 +6,10 @@
 
 namespace dsag::cli {
 
-enum class Companion { kFront, kRender, kTorch };
+// kCore holds every command that needs neither libtorch nor OpenCV.
+enum class Companion { kCore, kRender, kTorch };
 
-// File name of a companion: "dsag", "dsag-render", "dsag-torch".
+// File name of a companion: "dsag-core", "dsag-render", "dsag-torch".
 const char* CompanionName(Companion c);
 
 // Path of a companion: beside the running executable, or in

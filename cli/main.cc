@@ -1,37 +1,40 @@
 // dsag <command> [options]: one front end for users, three executables
 // underneath so that a command loads only the libraries it uses.
 //
-//   dsag         the front end, and every command that needs neither libtorch
-//                nor OpenCV (inspect, validate, synth, prep, merge, compare,
-//                refine, metrics mmd|fid|diversity)
+//   dsag         the front end: links nothing but the C++ runtime, prints the
+//                command list, and hands every command to its executable
+//   dsag-core    every command that needs neither libtorch nor OpenCV
+//                (inspect, validate, synth, prep, merge, compare, refine,
+//                metrics mmd|fid|diversity): HDF5, Ceres, TBB, OpenBLAS
 //   dsag-render  render (OpenCV's video and image codecs)
 //   dsag-torch   version, demo, classifier (libtorch, and OpenCV for charts)
 //
-// The front end runs a companion's command by exec'ing the companion that
-// lies beside it (same folder, git-style), with the same arguments, so the
-// user sees one program. Each binary compiles this file with DSAG_CLI_ROLE
-// naming which commands it holds; see docs/DEVELOPING.md.
+// The front end runs a command by exec'ing the executable that lies beside it
+// (same folder, git-style), with the same arguments, so the user sees one
+// program. Each binary compiles this file with DSAG_CLI_ROLE naming which
+// commands it holds; see docs/DEVELOPING.md.
 #include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
 
 #include "cli/commands.h"
-#include "cli/common.h"
 #include "cli/companion.h"
 
 #ifndef DSAG_CLI_ROLE
 #error "DSAG_CLI_ROLE must be set (front, render or torch)"
 #endif
 #define DSAG_ROLE_front 1
-#define DSAG_ROLE_render 2
-#define DSAG_ROLE_torch 3
+#define DSAG_ROLE_core 2
+#define DSAG_ROLE_render 3
+#define DSAG_ROLE_torch 4
 #define DSAG_CAT2(a, b) a##b
 #define DSAG_CAT(a, b) DSAG_CAT2(a, b)
 #define DSAG_ROLE DSAG_CAT(DSAG_ROLE_, DSAG_CLI_ROLE)
 #if DSAG_ROLE == DSAG_ROLE_torch
 #include <malloc.h>
 
+#include "cli/common.h"
 #include "model/torch_runtime.h"
 #endif
 
@@ -46,10 +49,10 @@ struct Command {
   const char* help;
 };
 
-#if DSAG_ROLE == DSAG_ROLE_front
-#define DSAG_FRONT(f) &dsag::cli::f
+#if DSAG_ROLE == DSAG_ROLE_core
+#define DSAG_CORE(f) &dsag::cli::f
 #else
-#define DSAG_FRONT(f) nullptr
+#define DSAG_CORE(f) nullptr
 #endif
 #if DSAG_ROLE == DSAG_ROLE_render
 #define DSAG_RENDER(f) &dsag::cli::f
@@ -66,25 +69,25 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> kCommands = {
       {"version", Companion::kTorch, DSAG_TORCH(RunVersion),
        "versions of dsag and its libraries; threads; device"},
-      {"inspect", Companion::kFront, DSAG_FRONT(RunInspect),
+      {"inspect", Companion::kCore, DSAG_CORE(RunInspect),
        "summary of a dataset file (classes, splits, lengths)"},
-      {"validate", Companion::kFront, DSAG_FRONT(RunValidate),
+      {"validate", Companion::kCore, DSAG_CORE(RunValidate),
        "full integrity check of a dataset file"},
       {"render", Companion::kRender, DSAG_RENDER(RunRender),
        "sequences as MP4 videos or contact-sheet PNGs"},
-      {"synth", Companion::kFront, DSAG_FRONT(RunSynth),
+      {"synth", Companion::kCore, DSAG_CORE(RunSynth),
        "synthetic NTU-style corpus in ExPose/VIBE layouts + truth"},
-      {"prep", Companion::kFront, DSAG_FRONT(RunPrep),
+      {"prep", Companion::kCore, DSAG_CORE(RunPrep),
        "ExPose/VIBE outputs -> tracked, filtered, refined dataset"},
-      {"merge", Companion::kFront, DSAG_FRONT(RunMerge),
+      {"merge", Companion::kCore, DSAG_CORE(RunMerge),
        "join prep --shard outputs into one dataset"},
-      {"compare", Companion::kFront, DSAG_FRONT(RunCompare),
+      {"compare", Companion::kCore, DSAG_CORE(RunCompare),
        "a dataset against a reference (mpjpe, accel, actors)"},
-      {"refine", Companion::kFront, DSAG_FRONT(RunRefine),
+      {"refine", Companion::kCore, DSAG_CORE(RunRefine),
        "re-refine a dataset (temporal smoothness, single-axis fingers)"},
       {"classifier", Companion::kTorch, DSAG_TORCH(RunClassifier),
        "describe | train | eval | features | import | export: the skeleton classifier"},
-      {"metrics", Companion::kFront, DSAG_FRONT(RunMetrics), "mmd | fid | diversity on plain arrays"},
+      {"metrics", Companion::kCore, DSAG_CORE(RunMetrics), "mmd | fid | diversity on plain arrays"},
       {"demo", Companion::kTorch, DSAG_TORCH(RunDemo),
        "the whole chain on a built-in synthetic corpus"},
   };

@@ -88,17 +88,16 @@ TEST(InputTransformTest, ShortSequencesAreStretchedNotCroppedBelowTheWindow) {
   InputTransform tr;
   tr.window = 32;
   tr.center_joint = 0;
+  tr.rotation = 0;
   const std::vector<float> joints = Ramp(frames, 1, V);
   std::vector<float> out(3 * tr.window * V * tr.num_person);
   BuildSample({joints.data(), frames, 1, V}, tr, true, SampleKey(0, 0, 0), out.data());
-  // All 10 frames are kept (cropped length = min(max(floor(10 p), 32), 10)):
-  // x spans 0..9 before rotation, so |x| of joint 0 stays within 9 · (1 + eps).
-  float lo = 1e9f, hi = -1e9f;
-  for (int t = 0; t < tr.window; ++t) {
-    lo = std::min(lo, Sample(out, tr, V, 1, t, 0, 0));
-    hi = std::max(hi, Sample(out, tr, V, 1, t, 0, 0));
-  }
-  EXPECT_LT(hi - lo, 9.5f);
+  // The cropped length is min(max(floor(10 p), 32), 10) = 10: every frame is
+  // kept, so x of joint 0 (the frame index) runs from frame 0 to frame 9.
+  EXPECT_FLOAT_EQ(Sample(out, tr, V, 0, 0, 0, 0), 0.0f);
+  EXPECT_FLOAT_EQ(Sample(out, tr, V, 0, tr.window - 1, 0, 0), 9.0f);
+  for (int t = 1; t < tr.window; ++t)
+    EXPECT_GE(Sample(out, tr, V, 0, t, 0, 0), Sample(out, tr, V, 0, t - 1, 0, 0));
 }
 
 }  // namespace

@@ -182,9 +182,19 @@ TEST(FrontEndTest, ListsEveryCommandAndLinksNeitherTorchNorOpenCv) {
   EXPECT_EQ(r.exit_code, 0);
   for (const char* c : {"classifier", "render", "version", "metrics", "inspect"})
     EXPECT_NE(r.out.find(std::string("  ") + c + " "), std::string::npos) << c;
-  const std::string cmd = std::string("objdump -p '") + DSAG_BINARY_PATH +
-                          "' | grep NEEDED | grep -Ei 'torch|opencv|c10' > /dev/null";
-  EXPECT_NE(std::system(cmd.c_str()), 0) << "dsag links libtorch or OpenCV";
+  // The front end links only the C++ runtime; dsag-core, which runs inspect,
+  // validate, prep and metrics, links neither libtorch nor OpenCV.
+  const std::string front = DSAG_BINARY_PATH;
+  const std::string core = (fs::path(front).parent_path() / "dsag-core").string();
+  ASSERT_TRUE(fs::exists(core)) << core;
+  const auto needs = [](const std::string& binary, const std::string& pattern) {
+    const std::string cmd = "objdump -p '" + binary + "' | grep NEEDED | grep -Ei '" + pattern + "' > /dev/null";
+    return std::system(cmd.c_str()) == 0;
+  };
+  EXPECT_FALSE(needs(front, "hdf5|ceres|tbb|torch|opencv"));
+  EXPECT_TRUE(needs(front, "libstdc"));
+  EXPECT_FALSE(needs(core, "torch|opencv|c10")) << "dsag-core links libtorch or OpenCV";
+  EXPECT_TRUE(needs(core, "hdf5"));
   // A companion's command through the front end.
   const CommandResult v = RunDsag({"version", "--json"});
   ASSERT_EQ(v.exit_code, 0) << v.err;
