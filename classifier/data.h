@@ -1,6 +1,4 @@
-// Labelled motion as the classifier reads it, from a dataset file's split,
-// one sequence at a time (the dataset is never held in memory), and the
-// batches built from it.
+// Batches of labelled motion as the classifier reads it.
 #pragma once
 
 #include <torch/torch.h>
@@ -13,40 +11,13 @@
 #include "classifier/input.h"
 #include "core/skeleton.h"
 #include "formats/dataset.h"
+#include "formats/motion_set.h"
 #include "formats/split.h"
 
 namespace dsag::classifier {
 
-class MotionSet {
- public:
-  // Sequences of `split` in `path` (kAll with an empty split name: every
-  // sequence). InputError naming the file when the split selects none or a
-  // sequence's label is outside the class table.
-  MotionSet(const std::string& path, const formats::SplitSelector& split);
-
-  const std::string& path() const { return path_; }
-  int64_t size() const { return static_cast<int64_t>(indices_.size()); }
-  int label(int64_t i) const { return labels_[i]; }
-  const std::string& name(int64_t i) const;
-  const core::Skeleton& skeleton() const { return reader_.skeleton(); }
-  const std::vector<std::string>& class_names() const { return reader_.class_names(); }
-  const std::vector<int>& class_source_ids() const { return reader_.class_source_ids(); }
-  const formats::DatasetReader& reader() const { return reader_; }
-
-  // Sequence i's joints (frames, actors, J, 3) into `buffer`; thread-safe.
-  JointsView Joints(int64_t i, std::vector<float>* buffer) const;
-
-  // A checksum of what the classifier sees (names, labels, frame counts of
-  // the selected sequences, the class table and skeleton), stable across
-  // files that differ only in provenance.
-  std::string ContentChecksum() const;
-
- private:
-  std::string path_;
-  formats::DatasetReader reader_;
-  std::vector<int64_t> indices_;
-  std::vector<int> labels_;
-};
+// Every accepted form of a labelled set (formats/motion_set.h).
+using formats::MotionSet;
 
 struct Batch {
   torch::Tensor x;  // (B, 3, T, V, M) float32

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/sequence.h"
 #include "core/skeleton.h"
 
 namespace dsag::classifier {
@@ -33,13 +34,7 @@ struct InputTransform {
 // SMPL family), CTR-GCN's joint 2 of NTU's 1-based Kinect order.
 InputTransform DefaultTransform(const core::Skeleton& skeleton, int window, int num_person);
 
-// One sequence's joints: frames × actors × joints × 3, C order.
-struct JointsView {
-  const float* data = nullptr;
-  int frames = 0;
-  int actors = 0;
-  int joints = 0;
-};
+using core::JointsView;
 
 // Writes the (3, window, J, M) sample, C order, into `out` (3·window·J·M
 // floats). `train` draws the crop and rotation from a generator seeded with

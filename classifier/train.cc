@@ -337,6 +337,10 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
 
 std::vector<int> MatchClasses(const ClassifierInfo& info, const MotionSet& set,
                               const std::string& source, bool allow_unknown) {
+  if (!set.has_class_table())
+    throw core::InputError(set.path(), "labels",
+                           "the labels have no class table to match the classifier " + source +
+                               "'s classes with (adopt one first)");
   if (set.skeleton().Id() != info.skeleton.Id() ||
       set.skeleton().num_joints() != info.skeleton.num_joints())
     throw core::InputError(set.path(), "/skeleton",

@@ -11,7 +11,7 @@ target_compile_definitions(dsag PRIVATE DSAG_CLI_ROLE=front)
 target_link_libraries(dsag PRIVATE dsag_compile_options)
 
 # dsag-core: no libtorch, no OpenCV.
-add_executable(dsag-core main.cc inspect.cc validate.cc synth.cc refine.cc metrics.cc prep.cc compare.cc)
+add_executable(dsag-core main.cc inspect.cc validate.cc synth.cc refine.cc metrics.cc metrics_score.cc prep.cc compare.cc)
 target_compile_definitions(dsag-core PRIVATE DSAG_CLI_ROLE=core)
 target_link_libraries(dsag-core PRIVATE
   dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_metrics)
@@ -26,11 +26,14 @@ target_link_libraries(dsag-render PRIVATE dsag_cli_common dsag_core dsag_formats
 # its commands say so.
 add_dependencies(dsag dsag-core dsag-render)
 if(DSAG_WITH_TORCH)
-  add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc)
+  add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc metrics.cc metrics_score.cc)
   target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch DSAG_WITH_TORCH=1)
   target_link_libraries(dsag-torch PRIVATE
     dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics
     dsag_model dsag_render)
+  # `metrics score` runs in dsag-torch (the classifier); the others route it there.
+  target_compile_definitions(dsag PRIVATE DSAG_TORCH_COMPANION=1)
+  target_compile_definitions(dsag-core PRIVATE DSAG_TORCH_COMPANION=1)
   # Building dsag builds the companions: the front end is not whole without them.
   add_dependencies(dsag dsag-torch)
 endif()

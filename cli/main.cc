@@ -47,6 +47,10 @@ struct Command {
   Companion home;  // the executable that holds it
   int (*run)(int, char**);  // null where this executable is not its home
   const char* help;
+  // A subcommand that needs libtorch: `dsag <name> ... <it> ...` runs in
+  // dsag-torch, which holds the whole command too (so a misread token only
+  // costs libtorch's start-up, never a wrong result).
+  const char* torch_subcommand = nullptr;
 };
 
 #if DSAG_ROLE == DSAG_ROLE_core
@@ -63,6 +67,11 @@ struct Command {
 #define DSAG_TORCH(f) &dsag::cli::f
 #else
 #define DSAG_TORCH(f) nullptr
+#endif
+#if DSAG_ROLE == DSAG_ROLE_core || DSAG_ROLE == DSAG_ROLE_torch
+#define DSAG_CORE_AND_TORCH(f) &dsag::cli::f
+#else
+#define DSAG_CORE_AND_TORCH(f) nullptr
 #endif
 
 const std::vector<Command>& Commands() {
@@ -87,7 +96,8 @@ const std::vector<Command>& Commands() {
        "re-refine a dataset (temporal smoothness, single-axis fingers)"},
       {"classifier", Companion::kTorch, DSAG_TORCH(RunClassifier),
        "describe | train | eval | features | import | export: the skeleton classifier"},
-      {"metrics", Companion::kCore, DSAG_CORE(RunMetrics), "mmd | fid | diversity on plain arrays"},
+      {"metrics", Companion::kCore, DSAG_CORE_AND_TORCH(RunMetrics),
+       "score | table | mmd | fid | diversity: scores of a generated set", "score"},
       {"demo", Companion::kTorch, DSAG_TORCH(RunDemo),
        "the whole chain on a built-in synthetic corpus"},
   };
@@ -102,6 +112,12 @@ void PrintUsage(std::FILE* out) {
 
 int Run(const Command& c, int argc, char** argv) {
   // argv[0] is the command's name from here on.
+#if DSAG_ROLE != DSAG_ROLE_torch && defined(DSAG_TORCH_COMPANION)
+  if (c.torch_subcommand != nullptr)
+    for (int k = 1; k < argc; ++k)
+      if (std::strcmp(argv[k], c.torch_subcommand) == 0)
+        return dsag::cli::ExecCompanion(Companion::kTorch, argc, argv);
+#endif
   if (c.run != nullptr) return c.run(argc, argv);
   return dsag::cli::ExecCompanion(c.home, argc, argv);
 }

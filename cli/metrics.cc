@@ -4,6 +4,8 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/metrics_score.h"
+#include "core/error.h"
 #include "metrics/files.h"
 #include "metrics/report.h"
 
@@ -63,13 +65,81 @@ int RunMetrics(int argc, char** argv) {
   div_app->add_option("--multimodality-pairs", diversity.multimodality_pairs, "Pairs per class");
   div_app->add_option("--num-classes", diversity.num_classes, "Classes 0..C-1 (0: max label + 1)");
 
-  for (CLI::App* sub : {mmd_app, fid_app, div_app}) {
+  ScoreCommand score;
+  std::string tolerance = "5%";
+  CLI::App* score_app = app.add_subcommand(
+      "score", "A generated set against a real split: MMD-A/S, FID, DS, MS, accuracy with intervals");
+  score_app->option_defaults()->always_capture_default();
+  score_app->add_option("--real", score.real.path, "Real set: dataset .h5 (with --split), .npy or .npz")
+      ->required()
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--split", score.real_split, "Split of a real dataset, e.g. xsub:test");
+  score_app->add_option("--labels-real", score.real.labels, "Labels (N,) .npy of a real joints .npy")
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--lengths-real", score.real.lengths, "Frame counts (N,) .npy of a real .npy")
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--generated", score.generated.path,
+                        "Generated set: .h5, joints .npy (N,T,J*3|J,3|P,J,3) or .npz")
+      ->required()
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--labels-generated", score.generated.labels, "Labels (N,) .npy of a joints .npy")
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--lengths", score.generated.lengths, "Frame counts (N,) .npy of a joints .npy")
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--classifier", score.classifier, "Trained classifier .pt (sidecar .json beside it)")
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--out", score.out, "Folder for metrics.json, .md, .csv, per_class.csv, per_class_fid.png")
+      ->required();
+  score_app->add_option("--preset", score.preset, "Per-class counts: ntu|uestc (300), humanact12|h36m (test counts)")
+      ->check(CLI::IsMember({"ntu", "uestc", "humanact12", "h36m"}));
+  score_app->add_option("--per-class", score.per_class, "Generated samples drawn per class (overrides --preset)");
+  score_app->add_option("--repeats", score.options.repeats, "Replications R");
+  score_app->add_option("--seed", score.options.seed, "Seed of the draws (docs/METRICS.md)");
+  score_app->add_option("--mmd-variant", score.mmd_variant, "dsag (release) or sagcn")
+      ->check(CLI::IsMember({"dsag", "sagcn"}));
+  score_app->add_option("--length", score.length, "pad (repeat the last frame) or resample, to T")
+      ->check(CLI::IsMember({"pad", "resample"}));
+  score_app->add_option("--frames", score.options.frames, "The protocol's T (0: the generated set's longest)");
+  score_app->add_option("--interval", score.interval, "standard_error (1.96 sigma/sqrt R) or actor_variance")
+      ->check(CLI::IsMember({"standard_error", "actor_variance"}));
+  score_app->add_option("--baseline", score.baseline, "A previous metrics.json: exit 3 on a regression")
+      ->check(CLI::ExistingFile);
+  score_app->add_option("--tolerance", tolerance, "Allowed worsening, relative to the baseline (5% or 0.05)");
+  score_app->add_option("--tolerance-abs", score.tolerance_abs, "Allowed worsening, absolute (instead)");
+  score_app->add_option("--cache", score.cache, "Real-feature cache folder ('': $XDG_CACHE_HOME/dsag)");
+  score_app->add_flag("--no-cache", score.no_cache, "Neither read nor write the feature cache");
+  score_app->add_option("--block-size", score.options.mmd_block, "Rows per MMD GEMM block");
+  score_app->add_option("--dump", score.dump,
+                        "Folder for the prepared joints, features and every draw as .npy (audits)");
+
+  TableCommand table;
+  bool latex = false, csv = false, markdown = false;
+  CLI::App* table_app =
+      app.add_subcommand("table", "The paper's table from many metrics.json (rows = runs)");
+  table_app->add_option("runs", table.runs, "metrics.json files or run folders")->required();
+  table_app->add_flag("--markdown", markdown, "Markdown (the default)");
+  table_app->add_flag("--latex", latex, "LaTeX tabular (booktabs)");
+  table_app->add_flag("--csv", csv, "CSV, every mean and half-width");
+  AddCommonOptions(table_app, &common);
+
+  for (CLI::App* sub : {mmd_app, fid_app, div_app, score_app}) {
     AddCommonOptions(sub, &common);
     sub->add_flag("--json", json, "Print one JSON object");
   }
 
-  return RunCommand(app, argc, argv, [&] {
+  return RunCommand(app, argc, argv, [&]() -> int {
     Runtime runtime(common);
+    if (score_app->parsed()) {
+      score.tolerance = ParseTolerance(tolerance);
+      score.json = json;
+      score.command_line = CommandLine(argc, argv);
+      return RunScore(score);
+    }
+    if (table_app->parsed()) {
+      if (latex + csv + markdown > 1) throw core::UsageError("give one of --markdown, --latex, --csv");
+      table.format = latex ? "latex" : csv ? "csv" : "markdown";
+      return RunTable(table);
+    }
     if (mmd_app->parsed()) {
       mmd.variant = metrics::ParseMmdVariant(variant);
       const metrics::MmdResult result = metrics::MmdFromFiles(mmd_files, mmd);

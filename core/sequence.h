@@ -71,6 +71,14 @@ struct Dataset {
 std::string CheckSequence(const Skeleton& skeleton, size_t num_classes, const Sequence& sequence,
                           bool metadata_only = false);
 
+// One sequence's joints: frames × actors × joints × 3, C order.
+struct JointsView {
+  const float* data = nullptr;
+  int frames = 0;
+  int actors = 0;
+  int joints = 0;
+};
+
 // CheckSequence for every sequence, plus the class table.
 std::string CheckDataset(const Dataset& dataset, bool metadata_only = false);
 

@@ -7,6 +7,7 @@ dsag_library(formats
     dataset_validate.cc
     dataset_summary.cc
     split.cc
+    motion_set.cc
     torch_state_dict.cc
     config.cc
     pickle_writer.cc

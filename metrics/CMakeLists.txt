@@ -20,6 +20,8 @@ dsag_library(metrics
     arrays.cc
     files.cc
     report.cc
+    score.cc
+    score_report.cc
   DEPS
     dsag_core dsag_formats TBB::tbb Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
     ${DSAG_OPENBLAS_LIBRARY})

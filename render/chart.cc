@@ -88,9 +88,16 @@ std::vector<double> NiceTicks(double lo, double hi, int target) {
 
 cv::Mat BarChart(const std::vector<std::string>& labels, const std::vector<double>& values,
                  const ChartOptions& o) {
-  if (labels.size() != values.size())
-    throw core::UsageError("BarChart: " + std::to_string(labels.size()) + " labels for " +
-                           std::to_string(values.size()) + " values");
+  return GroupedBarChart(labels, {BarSeries{"", values}}, o);
+}
+
+cv::Mat GroupedBarChart(const std::vector<std::string>& labels,
+                        const std::vector<BarSeries>& series, const ChartOptions& o) {
+  if (series.empty()) throw core::UsageError("GroupedBarChart: no series");
+  for (const BarSeries& s : series)
+    if (labels.size() != s.values.size())
+      throw core::UsageError("BarChart: " + std::to_string(labels.size()) + " labels for " +
+                             std::to_string(s.values.size()) + " values");
   cv::Mat img(o.height, o.width, CV_8UC3, kBg);
   size_t longest = 0;
   for (const auto& l : labels) longest = std::max(longest, l.size());
@@ -103,21 +110,27 @@ cv::Mat BarChart(const std::vector<std::string>& labels, const std::vector<doubl
           1,
           false};
   double lo = 0, hi = 0;
-  for (double v : values)
-    if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+  for (const BarSeries& s : series)
+    for (double v : s.values)
+      if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
   if (hi == lo) hi = lo + 1;
   const auto ticks = NiceTicks(lo, hi, 6);
   f.y0 = std::min(lo, ticks.front());
   f.y1 = std::max(hi, ticks.back());
   DrawAxes(&img, f, o);
   const double w = f.plot.width / std::max<double>(1, labels.size());
-  for (size_t i = 0; i < values.size(); ++i) {
+  const double bw = 0.7 * w / static_cast<double>(series.size());
+  for (size_t i = 0; i < labels.size(); ++i) {
     const double x = f.X(static_cast<double>(i));
-    if (std::isfinite(values[i]) && values[i] != 0) {
-      const int top = static_cast<int>(std::lround(f.Y(std::max(values[i], 0.0))));
-      const int base = static_cast<int>(std::lround(f.Y(std::min(values[i], 0.0))));
-      cv::rectangle(img, cv::Point(static_cast<int>(x - 0.35 * w), top),
-                    cv::Point(static_cast<int>(x + 0.35 * w), base), kBar, -1);
+    for (size_t k = 0; k < series.size(); ++k) {
+      const double v = series[k].values[i];
+      if (!std::isfinite(v) || v == 0) continue;
+      const int top = static_cast<int>(std::lround(f.Y(std::max(v, 0.0))));
+      const int base = static_cast<int>(std::lround(f.Y(std::min(v, 0.0))));
+      const double left = x - 0.35 * w + bw * static_cast<double>(k);
+      cv::rectangle(img, cv::Point(static_cast<int>(left), top),
+                    cv::Point(static_cast<int>(left + bw) - (series.size() > 1 ? 1 : 0), base),
+                    series.size() == 1 ? kBar : kPalette[k % 8], -1);
     }
     const int y0 = f.plot.y + f.plot.height + 14;
     if (!rotate) {
@@ -136,6 +149,13 @@ cv::Mat BarChart(const std::vector<std::string>& labels, const std::vector<doubl
             .copyTo(img(cv::Rect(left, y0 - 10, rotated.cols, h)));
     }
   }
+  if (series.size() > 1)
+    for (size_t k = 0; k < series.size(); ++k) {
+      const int ly = f.plot.y + 16 + 18 * static_cast<int>(k);
+      const int lx = f.plot.x + f.plot.width - 150;
+      cv::rectangle(img, {lx, ly - 9}, {lx + 14, ly + 1}, kPalette[k % 8], -1);
+      PutText(&img, series[k].name, {lx + 20, ly});
+    }
   return img;
 }
 

@@ -28,6 +28,15 @@ struct Series {
 cv::Mat BarChart(const std::vector<std::string>& labels, const std::vector<double>& values,
                  const ChartOptions& options);
 
+// Several bars per label, one per series, side by side, with a legend
+// (e.g. per-class FID of this run and of the baseline).
+struct BarSeries {
+  std::string name;
+  std::vector<double> values;  // One per label; non-finite values draw no bar.
+};
+cv::Mat GroupedBarChart(const std::vector<std::string>& labels,
+                        const std::vector<BarSeries>& series, const ChartOptions& options);
+
 // One polyline per series with a legend.
 cv::Mat LineChart(const std::vector<Series>& series, const ChartOptions& options);
 

@@ -2,11 +2,12 @@
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 if(NOT DSAG_WITH_TORCH)
   # These run commands of dsag-torch, which needs libtorch.
-  list(FILTER _tests EXCLUDE REGEX "(classifier_commands|demo|basics)_test\\.cc$")
+  list(FILTER _tests EXCLUDE REGEX "(classifier_commands|score_commands|demo|basics)_test\\.cc$")
 endif()
 foreach(_src ${_tests})
   get_filename_component(_name ${_src} NAME_WE)
   dsag_test(cli_${_name} SOURCES ${_src} run_dsag.cc DEPS dsag_formats dsag_core dsag_render nlohmann_json::nlohmann_json)
-  target_compile_definitions(cli_${_name} PRIVATE DSAG_BINARY_PATH="$<TARGET_FILE:dsag>")
+  target_compile_definitions(cli_${_name} PRIVATE DSAG_BINARY_PATH="$<TARGET_FILE:dsag>"
+                             DSAG_PYTHON="${DSAG_PYTHON}")
   add_dependencies(cli_${_name} dsag)
 endforeach()

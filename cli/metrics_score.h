@@ -1,0 +1,47 @@
+// dsag metrics score | table (docs/METRICS.md): the paper's Table 2 row for
+// a generated set and the table over many runs. metrics/score.h holds the
+// protocol; this layer opens the inputs, runs the classifier (only where the
+// executable links libtorch), caches the real features and writes the files.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "formats/motion_set.h"
+#include "metrics/score.h"
+#include "metrics/score_report.h"
+
+namespace dsag::cli {
+
+struct ScoreCommand {
+  formats::MotionSpec real, generated;
+  std::string real_split;  // text of --split
+  std::string classifier;  // clf.pt (sidecar beside it)
+  std::string out;
+  std::string preset;
+  int per_class = 0;
+  metrics::ScoreOptions options;
+  std::string mmd_variant = "dsag", length = "pad", interval = "standard_error";
+  std::string baseline;
+  double tolerance = 0.05;  // --tolerance 5% or 0.05
+  double tolerance_abs = -1;
+  std::string cache;  // "" : the user's cache folder
+  bool no_cache = false;
+  bool json = false;
+  std::string dump;  // folder for the prepared arrays, features and draws (audits)
+  std::string command_line;
+};
+
+// Parses "5%" or "0.05" (UsageError otherwise).
+double ParseTolerance(const std::string& text);
+
+// Exit 0, or 3 when the baseline gate finds a regression.
+int RunScore(const ScoreCommand& command);
+
+struct TableCommand {
+  std::vector<std::string> runs;  // metrics.json files or folders holding one
+  std::string format = "markdown";
+};
+int RunTable(const TableCommand& command);
+
+}  // namespace dsag::cli
