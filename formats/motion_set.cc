@@ -329,7 +329,9 @@ std::string MotionSet::ContentChecksum() const {
   uint64_t h = 0xcbf29ce484222325ull;
   if (!m.reader) {
     h = Fnv(h, "numpy", 5);
-    for (int64_t e : m.shape) h = Fnv(h, &e, sizeof(e));
+    const int64_t shape[4] = {static_cast<int64_t>(m.labels.size()), m.max_frames, m.actors,
+                              m.joints};  // the layout, not how the file spelled it
+    h = Fnv(h, shape, sizeof(shape));
     h = Fnv(h, m.labels.data(), m.labels.size() * sizeof(int));
     h = Fnv(h, m.lengths.data(), m.lengths.size() * sizeof(int));
     h = Fnv(h, m.values.data(), m.values.size() * sizeof(float));
