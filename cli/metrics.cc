@@ -97,7 +97,7 @@ int RunMetrics(int argc, char** argv) {
   score_app->add_option("--seed", score.options.seed, "Seed of the draws (docs/METRICS.md)");
   score_app->add_option("--mmd-variant", score.mmd_variant, "dsag (release) or sagcn")
       ->check(CLI::IsMember({"dsag", "sagcn"}));
-  score_app->add_option("--length", score.length, "pad (repeat the last frame) or resample, to T")
+  score_app->add_option("--length", score.length, "pad (repeat the last frame, the default) or resample, to T")
       ->check(CLI::IsMember({"pad", "resample"}));
   score_app->add_option("--frames", score.options.frames, "The protocol's T (0: the generated set's longest)");
   score_app->add_option("--interval", score.interval, "standard_error (1.96 sigma/sqrt R) or actor_variance")
@@ -109,6 +109,9 @@ int RunMetrics(int argc, char** argv) {
   score_app->add_option("--cache", score.cache, "Real-feature cache folder ('': $XDG_CACHE_HOME/dsag)");
   score_app->add_flag("--no-cache", score.no_cache, "Neither read nor write the feature cache");
   score_app->add_option("--block-size", score.options.mmd_block, "Rows per MMD GEMM block");
+  score_app->add_option("--save-real", score.save_real,
+                        "Write the real side (joints, features, checksums) as .npz for later "
+                        "scores without the dataset (never overwrites)");
   score_app->add_option("--dump", score.dump,
                         "Folder for the prepared joints, features and every draw as .npy (audits)");
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 
 #include "cli/common.h"
 #include "core/error.h"
@@ -225,6 +226,162 @@ std::string RunFolderOrFile(const std::string& path) {
   return path;
 }
 
+// The real side as the protocol needs it, from a dataset/NumPy set or from a
+// file --save-real wrote.
+struct RealInput {
+  std::string describe;
+  std::vector<std::string> class_names;
+  std::vector<int> class_source_ids;
+  std::string table_from;
+  std::string topology;  // "" when unknown
+  metrics::ScoreSide side;
+  ordered_json json;
+  std::string saved_length;      // the saved side's length policy
+  std::string saved_classifier;  // checksum of the classifier of saved features, "" none
+  bool saved = false;
+  bool has_features = false;
+};
+
+constexpr char kSavedRealFormat[] = "dsag-real-side";
+
+bool IsSavedReal(const std::string& path) {
+  if (formats::DetectMotionFile(path) != formats::MotionFileKind::kNpz) return false;
+  const std::vector<std::string> keys = formats::ListNpzKeys(path);
+  return std::find(keys.begin(), keys.end(), "dsag_real_meta") != keys.end();
+}
+
+RealInput LoadSavedReal(const std::string& path) {
+  const formats::NpzArchive a = formats::ReadNpz(path);
+  nlohmann::json meta;
+  try {
+    const std::vector<std::string> text = a.at("dsag_real_meta").ToStrings();
+    if (text.size() != 1) throw core::InputError(path, "dsag_real_meta", "expected one string");
+    meta = nlohmann::json::parse(text[0]);
+    if (meta.value("format", "") != kSavedRealFormat || meta.value("format_version", 0) != 1)
+      throw core::InputError(path, "dsag_real_meta",
+                             std::string("expected format ") + kSavedRealFormat + " version 1");
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError(path, "dsag_real_meta", std::string("is not valid: ") + e.what());
+  }
+  RealInput r;
+  r.saved = true;
+  try {
+    r.describe = path + " (saved from " + meta.at("real").get<std::string>() + ")";
+    r.class_names = meta.at("class_names").get<std::vector<std::string>>();
+    r.class_source_ids = meta.at("class_source_ids").get<std::vector<int>>();
+    r.topology = meta.at("topology").is_null() ? "" : meta.at("topology").get<std::string>();
+    r.saved_classifier =
+        meta.at("classifier_checksum").is_null() ? "" : meta.at("classifier_checksum").get<std::string>();
+    r.json = meta.at("inputs_real");
+    r.saved_length = meta.at("length_policy").get<std::string>();
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError(path, "dsag_real_meta", std::string("incomplete: ") + e.what());
+  }
+  r.table_from = r.describe;
+  metrics::ScoreSide& s = r.side;
+  s.name = r.describe;
+  for (const char* key : {"joints", "classes"})
+    if (!a.count(key)) throw core::InputError(path, key, "missing from a saved real side");
+  const formats::NpyArray& j = a.at("joints");
+  if (j.shape.size() != 3 || j.dtype != formats::DType::kFloat32)
+    throw core::InputError(path, "joints", "expected float32 (N, T, values per frame)");
+  s.n = j.shape[0], s.frames = j.shape[1], s.dim = j.shape[2];
+  s.joints = j.ToFloat();
+  const std::vector<int64_t> classes = a.at("classes").ToInt64();
+  if (static_cast<int64_t>(classes.size()) != s.n)
+    throw core::InputError(path, "classes", "expected one per row of joints");
+  for (int64_t v : classes) {
+    if (v < 0 || v >= static_cast<int64_t>(r.class_names.size()))
+      throw core::InputError(path, "classes", "a class outside the saved class table");
+    s.classes.push_back(static_cast<int>(v));
+  }
+  s.raw_checksum = r.json.value("joints_checksum", "");
+  r.has_features = a.count("features") > 0;
+  if (r.has_features) {
+    for (const char* key : {"logits", "target"})
+      if (!a.count(key)) throw core::InputError(path, key, "missing beside features");
+    const formats::NpyArray& f = a.at("features");
+    const formats::NpyArray& l = a.at("logits");
+    if (f.shape.size() != 2 || f.shape[0] != s.n || l.shape.size() != 2 || l.shape[0] != s.n)
+      throw core::InputError(path, "features", "expected (N, F) features and (N, C) logits");
+    s.feature_dim = f.shape[1];
+    s.num_logits = static_cast<int>(l.shape[1]);
+    s.features = f.ToFloat();
+    s.logits = l.ToFloat();
+    for (int64_t v : a.at("target").ToInt64()) s.target.push_back(static_cast<int>(v));
+    if (static_cast<int64_t>(s.target.size()) != s.n)
+      throw core::InputError(path, "target", "expected one per row");
+  }
+  for (float v : s.joints)
+    if (!std::isfinite(v)) throw core::InputError(path, "joints", "holds NaN or infinity");
+  return r;
+}
+
+// What a later score needs of the real side, as one .npz (never overwritten).
+void SaveReal(const std::string& path, const RealInput& r, const metrics::ScoreOptions& o,
+              int actors, const std::string& classifier_checksum,
+              const std::vector<int64_t>& rows) {
+  if (fs::exists(path))
+    throw core::InputError(path, "", "exists; --save-real never overwrites (remove it first)");
+  const metrics::ScoreSide& s = r.side;
+  std::vector<float> joints, features, logits;
+  std::vector<int64_t> classes, target;
+  const int64_t width = s.frames * s.dim;
+  for (int64_t i : rows) {
+    joints.insert(joints.end(), s.joints.begin() + i * width, s.joints.begin() + (i + 1) * width);
+    classes.push_back(s.classes[i]);
+    if (!s.features.empty()) {
+      features.insert(features.end(), s.features.begin() + i * s.feature_dim,
+                      s.features.begin() + (i + 1) * s.feature_dim);
+      logits.insert(logits.end(), s.logits.begin() + i * s.num_logits,
+                    s.logits.begin() + (i + 1) * s.num_logits);
+      target.push_back(s.target[i]);
+    }
+  }
+  const int64_t n = static_cast<int64_t>(rows.size());
+  ordered_json meta;
+  meta["format"] = kSavedRealFormat;
+  meta["format_version"] = 1;
+  meta["real"] = r.describe;
+  meta["frames"] = s.frames;
+  meta["values_per_frame"] = s.dim;
+  meta["actors"] = actors;
+  meta["length_policy"] = metrics::LengthPolicyName(o.length);
+  meta["topology"] = r.topology.empty() ? ordered_json(nullptr) : ordered_json(r.topology);
+  meta["class_names"] = r.class_names;
+  meta["class_source_ids"] = r.class_source_ids;
+  meta["classifier_checksum"] =
+      classifier_checksum.empty() ? ordered_json(nullptr) : ordered_json(classifier_checksum);
+  meta["inputs_real"] = r.json;
+  meta["dsag_version"] = DsagVersion();
+  formats::NpzArchive a;
+  a["dsag_real_meta"] = formats::NpyArray::FromStrings({1}, {meta.dump()});
+  a["joints"] = formats::NpyArray::FromFloat({n, s.frames, s.dim}, joints);
+  a["classes"] = formats::NpyArray::FromInt64({n}, classes);
+  if (!features.empty()) {
+    a["features"] = formats::NpyArray::FromFloat({n, s.feature_dim}, features);
+    a["logits"] = formats::NpyArray::FromFloat({n, s.num_logits}, logits);
+    a["target"] = formats::NpyArray::FromInt64({n}, target);
+  }
+  formats::WriteNpz(path, a, /*compressed=*/true);
+}
+
+ordered_json SetJson(const formats::MotionSet& s, const metrics::ScoreSide& p,
+                     const formats::MotionSpec& spec) {
+  ordered_json j;
+  j["path"] = s.path();
+  j["split"] = spec.split.name.empty() ? ordered_json(nullptr) : ordered_json(spec.split.ToString());
+  j["labels"] = spec.labels.empty() ? ordered_json(nullptr) : ordered_json(spec.labels);
+  j["lengths"] = spec.lengths.empty() ? ordered_json(nullptr) : ordered_json(spec.lengths);
+  j["source"] = s.source_kind();
+  j["sequences"] = s.size();
+  j["topology"] = s.has_skeleton() ? ordered_json(s.skeleton().Id()) : ordered_json(nullptr);
+  j["actors"] = s.actors();
+  j["content_checksum"] = s.ContentChecksum();
+  j["joints_checksum"] = p.raw_checksum;
+  return j;
+}
+
 }  // namespace
 
 double ParseTolerance(const std::string& text) {
@@ -250,15 +407,14 @@ int RunScore(const ScoreCommand& c) {
   o.preset_name = c.preset;
   o.ApplyPreset(c.per_class);
   o.mmd_variant = metrics::ParseMmdVariant(c.mmd_variant);
-  if (c.length == "pad")
-    o.length = metrics::LengthPolicy::kPadLast;
-  else if (c.length == "resample")
-    o.length = metrics::LengthPolicy::kResample;
-  else
+  if (!c.length.empty() && c.length != "pad" && c.length != "resample")
     throw core::UsageError("--length '" + c.length + "': expected pad or resample");
+  o.length = c.length == "resample" ? metrics::LengthPolicy::kResample : metrics::LengthPolicy::kPadLast;
   o.interval = metrics::ParseIntervalRule(c.interval);
   if (const std::string e = o.Check(); !e.empty()) throw core::UsageError(e);
   if (c.out.empty()) throw core::UsageError("--out must name the folder for the reports");
+  if (!c.save_real.empty() && fs::exists(c.save_real))
+    throw core::InputError(c.save_real, "", "exists; --save-real never overwrites (remove it first)");
   metrics::GateOptions gate;
   gate.tolerance = c.tolerance;
   gate.tolerance_abs = c.tolerance_abs;
@@ -269,36 +425,47 @@ int RunScore(const ScoreCommand& c) {
   real_spec.role = "--real";
   gen_spec.role = "--generated";
   if (!c.real_split.empty()) real_spec.split = formats::ParseSplit(c.real_split);
-  if (formats::DetectMotionFile(real_spec.path) == formats::MotionFileKind::kDataset &&
+  const bool saved = IsSavedReal(real_spec.path);
+  if (saved && (!real_spec.split.name.empty() || !real_spec.labels.empty()))
+    throw core::UsageError("--real " + real_spec.path +
+                           " was written by --save-real: it is one split already, give no "
+                           "--split or --labels-real with it");
+  if (!saved && formats::DetectMotionFile(real_spec.path) == formats::MotionFileKind::kDataset &&
       real_spec.split.name.empty())
     throw core::UsageError("--real " + real_spec.path +
                            " is a dataset: name the split to score against, e.g. --split xsub:test");
-  formats::MotionSet real = formats::MotionSet::Open(real_spec);
+  std::optional<formats::MotionSet> real_set;
+  RealInput real;
+  if (saved) {
+    real = LoadSavedReal(real_spec.path);
+    const std::string want = c.length.empty() ? "" : c.length == "pad" ? "pad_last" : "resample_linear";
+    if (!want.empty() && want != real.saved_length)
+      throw core::UsageError("--length " + c.length + ": " + real_spec.path + " was saved with " +
+                             real.saved_length);
+    o.length = real.saved_length == "resample_linear" ? metrics::LengthPolicy::kResample
+                                                      : metrics::LengthPolicy::kPadLast;
+  } else {
+    real_set.emplace(formats::MotionSet::Open(real_spec));
+  }
   formats::MotionSet generated = formats::MotionSet::Open(gen_spec);
   if (generated.is_dataset() && generated.source_kind() != "generated")
     spdlog::warn("{}: its provenance says source '{}', not 'generated'", generated.path(),
                  generated.source_kind());
-  if (real.num_joints() != generated.num_joints())
+  const int real_joints = saved ? static_cast<int>(real.side.dim / 3) : real_set->num_joints();
+  if (!saved && real_joints != generated.num_joints())
     throw core::InputError(generated.Describe(), "joints",
                            fmt::format("{} joints per actor, but {} has {}", generated.num_joints(),
-                                       real.Describe(), real.num_joints()));
+                                       real_set->Describe(), real_joints));
 
 #ifdef DSAG_WITH_TORCH
   std::unique_ptr<Extractor> extractor;
   if (!c.classifier.empty()) extractor = std::make_unique<Extractor>(LoadExtractor(c.classifier));
   const std::vector<std::string>* clf_names = extractor ? &extractor->clf.info.class_names : nullptr;
   const std::vector<int>* clf_ids = extractor ? &extractor->clf.info.class_source_ids : nullptr;
-#else
-  if (!c.classifier.empty())
-    throw core::UsageError(
-        "--classifier: this build has no libtorch (built with -DDSAG_WITH_TORCH=OFF); score MMD "
-        "alone by leaving --classifier out");
-  const std::vector<std::string>* clf_names = nullptr;
-  const std::vector<int>* clf_ids = nullptr;
-#endif
-#ifdef DSAG_WITH_TORCH
-  if (extractor)
-    for (const formats::MotionSet* s : {&real, &generated}) {
+  if (extractor) {
+    std::vector<const formats::MotionSet*> sets = {&generated};
+    if (real_set) sets.push_back(&*real_set);
+    for (const formats::MotionSet* s : sets) {
       const core::Skeleton& k = extractor->clf.info.skeleton;
       const std::string have = s->has_skeleton() ? s->skeleton().Id()
                                                  : std::to_string(s->num_joints()) + " joints";
@@ -309,41 +476,87 @@ int RunScore(const ScoreCommand& c) {
                         "classifier of this topology, or leave --classifier out to score MMD alone",
                         have, c.classifier, k.Id(), k.num_joints()));
     }
+  }
+#else
+  if (!c.classifier.empty())
+    throw core::UsageError(
+        "--classifier: this build has no libtorch (built with -DDSAG_WITH_TORCH=OFF); score MMD "
+        "alone by leaving --classifier out");
+  const std::vector<std::string>* clf_names = nullptr;
+  const std::vector<int>* clf_ids = nullptr;
 #endif
-  std::string table_from;
-  ResolveClassTables(&real, &generated, clf_names, clf_ids, c.classifier, &table_from);
-  const std::vector<std::string>& table = real.class_names();
-  std::vector<int> real_map(table.size());
-  for (size_t k = 0; k < table.size(); ++k) real_map[k] = static_cast<int>(k);
+  if (saved) {
+    if (real.has_features != !c.classifier.empty())
+      throw core::UsageError(
+          real.has_features
+              ? "--real " + real_spec.path + " holds classifier features: give the same --classifier"
+              : "--real " + real_spec.path + " was saved without a classifier: leave --classifier out");
+#ifdef DSAG_WITH_TORCH
+    if (extractor && extractor->checksum != real.saved_classifier)
+      throw core::InputError(real_spec.path, "classifier_checksum",
+                             "its features come from classifier " + real.saved_classifier +
+                                 ", not " + c.classifier + " (" + extractor->checksum + ")");
+#endif
+    if (!generated.has_class_table())
+      generated.AdoptClassTable(real.class_names, real.class_source_ids, real.describe);
+  } else {
+    ResolveClassTables(&*real_set, &generated, clf_names, clf_ids, c.classifier, &real.table_from);
+    real.describe = real_set->Describe();
+    real.class_names = real_set->class_names();
+    real.class_source_ids = real_set->class_source_ids();
+    real.topology = real_set->has_skeleton() ? real_set->skeleton().Id() : "";
+  }
+  const std::vector<std::string>& table = real.class_names;
   const std::vector<int> gen_map = metrics::MapClasses(
-      generated.class_names(), generated.class_source_ids(), table, real.class_source_ids());
+      generated.class_names(), generated.class_source_ids(), table, real.class_source_ids);
 
-  const int64_t frames = o.frames > 0 ? o.frames : generated.max_frames();
+  int64_t frames = o.frames > 0 ? o.frames : generated.max_frames();
+  int actors = generated.actors();
+  if (saved) {
+    if (o.frames > 0 && o.frames != real.side.frames)
+      throw core::UsageError(fmt::format("--frames {}: {} was saved at T={}", o.frames,
+                                         real_spec.path, real.side.frames));
+    frames = real.side.frames;
+    if (real.side.dim % (3 * generated.num_joints()) != 0)
+      throw core::InputError(generated.Describe(), "joints",
+                             fmt::format("{} joints per actor do not divide the saved {} values "
+                                         "per frame", generated.num_joints(), real.side.dim));
+    actors = static_cast<int>(real.side.dim / (3 * generated.num_joints()));
+    if (!real.topology.empty() && generated.has_skeleton() && generated.skeleton().Id() != real.topology)
+      throw core::InputError(generated.Describe(), "skeleton",
+                             "topology " + generated.skeleton().Id() + ", the saved real side " +
+                                 real.topology);
+  }
   o.frames = static_cast<int>(frames);
-  const int actors = generated.actors();
-  metrics::ScoreSide real_side =
-      metrics::PrepareSide(real, frames, actors, o.length, real_map, real.Describe());
+  if (!saved) {
+    std::vector<int> real_map(table.size());
+    for (size_t k = 0; k < table.size(); ++k) real_map[k] = static_cast<int>(k);
+    real.side = metrics::PrepareSide(*real_set, frames, actors, o.length, real_map, real.describe);
+  }
   metrics::ScoreSide gen_side =
       metrics::PrepareSide(generated, frames, actors, o.length, gen_map, generated.Describe());
-  metrics::CheckUnits(real_side, gen_side);
+  metrics::CheckUnits(real.side, gen_side);
   const double seconds_read = std::chrono::duration<double>(Clock::now() - start).count();
 
   ordered_json classifier_json = nullptr;
   bool cache_hit = false;
-  std::string cache_file;
+  std::string cache_file, classifier_checksum;
   double seconds_features = 0;
 #ifdef DSAG_WITH_TORCH
   if (extractor) {
     const auto t0 = Clock::now();
-    const std::string key = "dsag real features v1\nreal " + real.Describe() + "\ncontent " +
-                            real.ContentChecksum() + "\njoints " + real_side.raw_checksum +
-                            "\nclassifier " + extractor->checksum + "\n";
-    const std::string dir = c.no_cache ? "" : c.cache.empty() ? DefaultCacheDir() : c.cache;
-    if (!dir.empty())
-      cache_file = (fs::path(dir) / "real-features" /
-                    (Hex(Fnv(0xcbf29ce484222325ull, key.data(), key.size())) + ".npz"))
-                       .string();
-    AttachFeatures(*extractor, real, cache_file, key, &real_side, &cache_hit);
+    classifier_checksum = extractor->checksum;
+    if (!saved) {
+      const std::string key = "dsag real features v1\nreal " + real.describe + "\ncontent " +
+                              real_set->ContentChecksum() + "\njoints " + real.side.raw_checksum +
+                              "\nclassifier " + extractor->checksum + "\n";
+      const std::string dir = c.no_cache ? "" : c.cache.empty() ? DefaultCacheDir() : c.cache;
+      if (!dir.empty())
+        cache_file = (fs::path(dir) / "real-features" /
+                      (Hex(Fnv(0xcbf29ce484222325ull, key.data(), key.size())) + ".npz"))
+                         .string();
+      AttachFeatures(*extractor, *real_set, cache_file, key, &real.side, &cache_hit);
+    }
     bool unused = false;
     AttachFeatures(*extractor, generated, "", "", &gen_side, &unused);
     classifier_json = classifier::ToJson(extractor->clf.info);
@@ -354,30 +567,17 @@ int RunScore(const ScoreCommand& c) {
 #endif
 
   o.keep_draws = !c.dump.empty();
-  const metrics::ScoreResult result = metrics::Score(real_side, gen_side, table, o);
-  if (!c.dump.empty()) DumpForAudit(c.dump, real_side, gen_side, result);
+  const metrics::ScoreResult result = metrics::Score(real.side, gen_side, table, o);
+  if (!c.dump.empty()) DumpForAudit(c.dump, real.side, gen_side, result);
 
   ordered_json inputs;
-  auto side_json = [](const formats::MotionSet& s, const metrics::ScoreSide& p,
-                      const formats::MotionSpec& spec) {
-    ordered_json j;
-    j["path"] = s.path();
-    j["split"] = spec.split.name.empty() ? ordered_json(nullptr) : ordered_json(spec.split.ToString());
-    j["labels"] = spec.labels.empty() ? ordered_json(nullptr) : ordered_json(spec.labels);
-    j["lengths"] = spec.lengths.empty() ? ordered_json(nullptr) : ordered_json(spec.lengths);
-    j["source"] = s.source_kind();
-    j["sequences"] = s.size();
-    j["topology"] = s.has_skeleton() ? ordered_json(s.skeleton().Id()) : ordered_json(nullptr);
-    j["actors"] = s.actors();
-    j["content_checksum"] = s.ContentChecksum();
-    j["joints_checksum"] = p.raw_checksum;
-    return j;
-  };
-  inputs["real"] = side_json(real, real_side, real_spec);
-  inputs["generated"] = side_json(generated, gen_side, gen_spec);
-  inputs["class_table_from"] = table_from;
+  if (!saved) real.json = SetJson(*real_set, real.side, real_spec);
+  inputs["real"] = real.json;
+  if (saved) inputs["real"]["saved_as"] = real_spec.path;
+  inputs["generated"] = SetJson(generated, gen_side, gen_spec);
+  inputs["class_table_from"] = real.table_from;
   inputs["class_names"] = table;
-  inputs["class_source_ids"] = real.class_source_ids();
+  inputs["class_source_ids"] = real.class_source_ids;
   inputs["command_line"] = c.command_line;
   ordered_json j = metrics::ScoreJson(result, o, table, inputs, classifier_json, DsagVersion(),
                                       /*with_timings=*/true);
@@ -393,16 +593,17 @@ int RunScore(const ScoreCommand& c) {
   WriteTextFile((out / "metrics.md").string(), metrics::ScoreMarkdown(j));
   WriteTextFile((out / "metrics.csv").string(), metrics::ScoreCsv(j));
   WriteTextFile((out / "per_class.csv").string(), metrics::PerClassCsv(j));
+  if (!c.save_real.empty())
+    SaveReal(c.save_real, real, o, actors, classifier_checksum, result.real_scored);
 #ifdef DSAG_WITH_TORCH
   if (result.with_classifier)
     WritePerClassFid((out / "per_class_fid.png").string(), j,
                      c.baseline.empty() ? nullptr : &baseline);
 #endif
-  std::cerr << "dsag metrics score: " << generated.Describe() << " against " << real.Describe()
+  std::cerr << "dsag metrics score: " << generated.Describe() << " against " << real.describe
             << "\n"
             << metrics::ScoreText(j);
   int exit_code = kExitOk;
-  ordered_json summary = j["summary"];
   if (!c.baseline.empty()) {
     const metrics::GateResult g = metrics::CompareToBaseline(j, baseline, gate, c.baseline);
     const std::string md = metrics::GateMarkdown(g, gate, c.baseline);
@@ -417,7 +618,7 @@ int RunScore(const ScoreCommand& c) {
   }
   if (c.json) {
     ordered_json s;
-    s["summary"] = summary;
+    s["summary"] = j["summary"];
     s["real_accuracy"] = j["real_accuracy"];
     s["protocol"] = j["protocol"];
     s["out"] = c.out;

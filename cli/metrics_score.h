@@ -21,13 +21,14 @@ struct ScoreCommand {
   std::string preset;
   int per_class = 0;
   metrics::ScoreOptions options;
-  std::string mmd_variant = "dsag", length = "pad", interval = "standard_error";
+  std::string mmd_variant = "dsag", length = "", interval = "standard_error";
   std::string baseline;
   double tolerance = 0.05;  // --tolerance 5% or 0.05
   double tolerance_abs = -1;
   std::string cache;  // "" : the user's cache folder
   bool no_cache = false;
   bool json = false;
+  std::string save_real;  // .npz of what a later score needs of the real side
   std::string dump;  // folder for the prepared arrays, features and draws (audits)
   std::string command_line;
 };

@@ -240,6 +240,44 @@ TEST_F(ScoreCommandsTest, BaselineGateExitsThreeOnlyOnARegression) {
   EXPECT_NE(bad.err.find("summary"), std::string::npos) << bad.err;
 }
 
+TEST_F(ScoreCommandsTest, SavedRealSideScoresLikeTheDatasetItCameFrom) {
+  const std::string saved = dir_->File("real.npz");
+  ASSERT_EQ(Score(dir_->File("s1"), {"--save-real", saved}).exit_code, 0);
+  ASSERT_TRUE(fs::exists(saved));
+  // Without the dataset: the same numbers.
+  const CommandResult r = RunDsag({"metrics", "score", "--real", saved, "--generated", gen_,
+                                   "--classifier", dir_->File("clf.pt"), "--out", dir_->File("s2"),
+                                   "--repeats", "4", "--per-class", "3"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json a = ReadJson(dir_->File("s1/metrics.json"));
+  const nlohmann::json b = ReadJson(dir_->File("s2/metrics.json"));
+  EXPECT_EQ(a["summary"], b["summary"]);
+  EXPECT_EQ(a["replications"], b["replications"]);
+  EXPECT_EQ(b["inputs"]["real"]["saved_as"], saved);
+  EXPECT_EQ(b["inputs"]["real"]["content_checksum"], a["inputs"]["real"]["content_checksum"]);
+  // NumPy reads it: joints (N, T, values per frame), features, and the metadata as JSON.
+  std::string py;
+  ASSERT_EQ(RunPython("-c \"import numpy as np, json; a = np.load('" + saved +
+                          "'); m = json.loads(str(a['dsag_real_meta'][0])); "
+                          "print(a['joints'].shape, a['features'].shape[0], m['format'], "
+                          "m['class_names'][2])\"",
+                      &py),
+            0)
+      << py;
+  EXPECT_NE(py.find("(9, 32, 156) 9 dsag-real-side shake hands"), std::string::npos) << py;
+  // Never overwritten; its classifier is required; its T and length policy are fixed.
+  EXPECT_EQ(Score(dir_->File("s3"), {"--save-real", saved}).exit_code, 1);
+  const CommandResult no_clf = RunDsag({"metrics", "score", "--real", saved, "--generated", gen_,
+                                        "--out", dir_->File("s4")});
+  EXPECT_EQ(no_clf.exit_code, 1);
+  EXPECT_NE(no_clf.err.find("same --classifier"), std::string::npos) << no_clf.err;
+  const CommandResult t = RunDsag({"metrics", "score", "--real", saved, "--generated", gen_,
+                                   "--classifier", dir_->File("clf.pt"), "--out", dir_->File("s5"),
+                                   "--frames", "16"});
+  EXPECT_EQ(t.exit_code, 1);
+  EXPECT_NE(t.err.find("saved at T=32"), std::string::npos) << t.err;
+}
+
 TEST_F(ScoreCommandsTest, TableOfRunsInThreeFormats) {
   ASSERT_EQ(Score(dir_->File("runA")).exit_code, 0);
   ASSERT_EQ(Score(dir_->File("runB"), {"--seed", "3"}).exit_code, 0);
