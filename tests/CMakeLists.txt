@@ -18,3 +18,15 @@ endif()
 if(DSAG_WITH_TORCH)
   add_subdirectory(classifier)
 endif()
+
+# The docs' examples run as tests: every ```sh and ```python block of a page,
+# in order, in one fresh folder (tests/docs/snippets_test.sh).
+set(DSAG_SNIPPET_DOCS "")
+if(DSAG_WITH_TORCH)
+  list(APPEND DSAG_SNIPPET_DOCS METRICS)  # trains a classifier
+endif()
+foreach(_doc ${DSAG_SNIPPET_DOCS})
+  add_test(NAME docs_${_doc}_snippets
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/snippets_test.sh
+                   ${CMAKE_SOURCE_DIR}/docs/${_doc}.md $<TARGET_FILE_DIR:dsag> ${DSAG_PYTHON})
+endforeach()
