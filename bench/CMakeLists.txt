@@ -30,3 +30,9 @@ if(DSAG_WITH_TORCH)
   add_executable(classifier_bench classifier_bench.cc)
   target_link_libraries(classifier_bench PRIVATE dsag_compile_options dsag_classifier)
 endif()
+
+# `metrics score` at the paper's scale, part by part (metrics/score.h);
+# bench/score_scale.sh adds the classifier's share and the reference route.
+add_executable(score_bench score_bench.cc)
+target_link_libraries(score_bench PRIVATE dsag_compile_options dsag_metrics TBB::tbb
+                      nlohmann_json::nlohmann_json)

@@ -11,7 +11,8 @@
 
 namespace dsag::cli {
 
-enum ExitCode { kExitOk = 0, kExitBadInput = 1, kExitInternal = 2 };
+// 3: a score regressed against its baseline (dsag metrics score --baseline).
+enum ExitCode { kExitOk = 0, kExitBadInput = 1, kExitInternal = 2, kExitRegression = 3 };
 
 // Flags every command takes.
 struct CommonOptions {

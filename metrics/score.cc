@@ -375,11 +375,12 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
   mmd.variant = o.mmd_variant;
   mmd.block_size = o.mmd_block;
   mmd.max_per_class = INT32_MAX;
+  ReplicationScores previous_mmd;
+  std::vector<int64_t> previous_mmd_real, previous_mmd_gen;
   for (int r = 0; r < o.repeats; ++r) {
     std::mt19937_64 rng(DrawSeed(o.seed, r));
     ReplicationScores rep;
     std::vector<int64_t> gen_drawn, mmd_gen, mmd_real;
-    std::vector<int64_t> mmd_gen_labels, mmd_real_labels;
     for (const ClassCounts& k : result.classes) {
       const std::vector<int64_t> g = DrawWithoutReplacement(gen_rows.at(k.index), k.drawn, rng);
       const std::vector<int64_t> q =
@@ -387,21 +388,37 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
       gen_drawn.insert(gen_drawn.end(), g.begin(), g.end());
       mmd_gen.insert(mmd_gen.end(), g.begin(), g.begin() + k.mmd_pairs);
       mmd_real.insert(mmd_real.end(), q.begin(), q.end());
-      mmd_gen_labels.insert(mmd_gen_labels.end(), k.mmd_pairs, k.index);
-      mmd_real_labels.insert(mmd_real_labels.end(), k.mmd_pairs, k.index);
     }
     {
-      const auto start = Clock::now();
-      const RowMatrix x = GatherJoints(real, mmd_real), y = GatherJoints(generated, mmd_gen);
-      const MmdResult m = ComputeMmd({x, real.frames}, {y, generated.frames}, mmd_real_labels,
-                                     mmd_gen_labels, mmd, real.name, generated.name);
-      rep.mmd_a = m.mmd_a;
-      rep.mmd_s = m.mmd_s;
-      rep.class_mmd_a.assign(class_names.size(), std::nullopt);
-      for (const ClassMmd& c : m.classes)
-        if (c.label >= 0 && c.label < static_cast<int64_t>(class_names.size()))
-          rep.class_mmd_a[c.label] = c.mmd_a;
-      result.seconds_mmd += Since(start);
+      // The MMD is a function of the two sets of rows, not of their order:
+      // sorted, a replication that draws the same rows as the previous one
+      // (a generated set holding exactly the per-class count, real classes
+      // smaller than it) reuses its result, bit for bit.
+      std::sort(mmd_real.begin(), mmd_real.end());
+      std::sort(mmd_gen.begin(), mmd_gen.end());
+      if (r == 0 || mmd_real != previous_mmd_real || mmd_gen != previous_mmd_gen) {
+        const auto start = Clock::now();
+        std::vector<int64_t> real_labels, gen_labels;
+        for (int64_t i : mmd_real) real_labels.push_back(real.classes[i]);
+        for (int64_t i : mmd_gen) gen_labels.push_back(generated.classes[i]);
+        const RowMatrix x = GatherJoints(real, mmd_real), y = GatherJoints(generated, mmd_gen);
+        const MmdResult m = ComputeMmd({x, real.frames}, {y, generated.frames}, real_labels,
+                                       gen_labels, mmd, real.name, generated.name);
+        previous_mmd = ReplicationScores();
+        previous_mmd.mmd_a = m.mmd_a;
+        previous_mmd.mmd_s = m.mmd_s;
+        previous_mmd.class_mmd_a.assign(class_names.size(), std::nullopt);
+        for (const ClassMmd& c : m.classes)
+          if (c.label >= 0 && c.label < static_cast<int64_t>(class_names.size()))
+            previous_mmd.class_mmd_a[c.label] = c.mmd_a;
+        previous_mmd_real = mmd_real;
+        previous_mmd_gen = mmd_gen;
+        ++result.mmd_computations;
+        result.seconds_mmd += Since(start);
+      }
+      rep.mmd_a = previous_mmd.mmd_a;
+      rep.mmd_s = previous_mmd.mmd_s;
+      rep.class_mmd_a = previous_mmd.class_mmd_a;
     }
     if (features) {
       auto start = Clock::now();

@@ -135,6 +135,7 @@ struct ScoreResult {
   std::optional<double> real_accuracy;
   std::vector<std::string> notes;  // sentences for the report
   int64_t frames = 0, dim = 0;
+  int mmd_computations = 0;  // replications whose MMD rows differed from the previous one's
   double real_spread = 0, generated_spread = 0;
   // Seconds spent per part.
   double seconds_mmd = 0, seconds_fid = 0, seconds_diversity = 0;
