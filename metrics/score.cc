@@ -55,6 +55,16 @@ RowMatrix GatherFeatures(const ScoreSide& side, const std::vector<int64_t>& rows
   return out;
 }
 
+// Share of `rows` whose logits' argmax (the first maximum) is the target.
+double AccuracyOf(const ScoreSide& side, const std::vector<int64_t>& rows) {
+  int64_t correct = 0;
+  for (int64_t i : rows) {
+    const float* l = side.logits.data() + i * side.num_logits;
+    correct += static_cast<int>(std::max_element(l, l + side.num_logits) - l) == side.target[i];
+  }
+  return static_cast<double>(correct) / static_cast<double>(rows.size());
+}
+
 std::map<int, std::vector<int64_t>> RowsByClass(const ScoreSide& side) {
   std::map<int, std::vector<int64_t>> out;
   for (int64_t i = 0; i < side.n; ++i) out[side.classes[i]].push_back(i);
@@ -361,13 +371,7 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
       if (k.real >= 2 && k.drawn >= 2)
         real_class_stats[k.index] =
             ComputeGaussianStats(GatherFeatures(real, real_rows.at(k.index)), real.name);
-    int64_t correct = 0;
-    for (int64_t r : real_scored) {
-      const float* l = real.logits.data() + r * real.num_logits;
-      const int arg = static_cast<int>(std::max_element(l, l + real.num_logits) - l);
-      correct += arg == real.target[r];
-    }
-    result.real_accuracy = static_cast<double>(correct) / static_cast<double>(real_scored.size());
+    result.real_accuracy = AccuracyOf(real, real_scored);
     result.seconds_fid += Since(start);
   }
 
@@ -444,13 +448,7 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
           // A rank-deficient class whose product is too far from PSD: no value.
         }
       }
-      int64_t correct = 0;
-      for (int64_t i : gen_drawn) {
-        const float* l = generated.logits.data() + i * generated.num_logits;
-        const int arg = static_cast<int>(std::max_element(l, l + generated.num_logits) - l);
-        correct += arg == generated.target[i];
-      }
-      rep.accuracy = static_cast<double>(correct) / static_cast<double>(gen_drawn.size());
+      rep.accuracy = AccuracyOf(generated, gen_drawn);
       result.seconds_fid += Since(start);
       start = Clock::now();
       const uint32_t seed = static_cast<uint32_t>((o.seed + static_cast<uint64_t>(r)) & 0xffffffffu);

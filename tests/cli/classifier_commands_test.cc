@@ -17,11 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 // 3 classes x 6 sequences, the cross_subject split alternating.
 std::string WriteData(const TempDir& dir, const std::string& name, std::vector<int> ids = {1, 2, 58}) {
   core::Dataset d = TinyDataset(6, 40);

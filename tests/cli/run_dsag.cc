@@ -11,16 +11,6 @@
 #include <stdexcept>
 
 namespace dsag::testing {
-namespace {
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-}  // namespace
 
 CommandResult RunDsag(const std::vector<std::string>& args) {
   TempDir capture;

@@ -21,26 +21,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string SourceDir() {
-  const char* root = std::getenv("DSAG_SOURCE_DIR");
-  return root != nullptr ? root : ".";
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 nlohmann::json ReadJson(const std::string& path) { return nlohmann::json::parse(Slurp(path)); }
 
 int RunPython(const std::string& args, std::string* out) {
-  const std::string command = std::string(DSAG_PYTHON) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out->append(buf, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return RunShell(std::string(DSAG_PYTHON) + " " + args, out);
 }
 
 // A generated set: the test split's joints cut or padded to 32 frames, with
@@ -118,7 +102,7 @@ TEST_F(ScoreCommandsTest, AgreesWithNumpyScipyOnTheSameFeaturesAndDraws) {
   const CommandResult r = Score(out, {"--dump", dump, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::string py;
-  ASSERT_EQ(RunPython(SourceDir() + "/tests/cli/score_reference.py " + dump + " " + out +
+  ASSERT_EQ(RunPython(SourcePath("tests/cli/score_reference.py") + " " + dump + " " + out +
                           "/metrics.json",
                       &py),
             0)
@@ -330,8 +314,8 @@ TEST_F(ScoreCommandsTest, GeneratedDatasetAndNpyFormsScoreLikeTheNpz) {
 
 TEST_F(ScoreCommandsTest, ActionToMotionOutputScoresMmdAloneAsItIs) {
   // EricGuo5513/action-to-motion's own output: (20, 60, 72), 24 SMPL joints, y down.
-  const std::string j = SourceDir() + "/tests/fixtures/a2m/a2m_humanact12_generated_joints.npy";
-  const std::string l = SourceDir() + "/tests/fixtures/a2m/a2m_humanact12_generated_labels.npy";
+  const std::string j = FixturePath("a2m/a2m_humanact12_generated_joints.npy");
+  const std::string l = FixturePath("a2m/a2m_humanact12_generated_labels.npy");
   const CommandResult r = RunDsag({"metrics", "score", "--real", j, "--labels-real", l,
                                    "--generated", j, "--labels-generated", l, "--out",
                                    dir_->File("a2m"), "--repeats", "3", "--json"});

@@ -21,15 +21,9 @@ std::string SourceDir() {
 
 // Runs the interop script; returns its exit code and puts stdout+stderr in *out.
 int RunPython(const std::string& corpus, const std::string& format, bool exact, std::string* out) {
-  const std::string command = std::string(DSAG_PYTHON) + " " + SourceDir() +
-                              "/tests/prep/synth_interop.py '" + corpus + "' " + format + " " +
-                              (exact ? "1" : "0") + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return -1;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out->append(buf, n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return RunShell(std::string(DSAG_PYTHON) + " " + SourceDir() + "/tests/prep/synth_interop.py '" +
+                      corpus + "' " + format + " " + (exact ? "1" : "0"),
+                  out);
 }
 
 // Short sequences keep the test fast; `clean` turns every kind of

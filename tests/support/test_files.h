@@ -2,9 +2,14 @@
 #pragma once
 
 #include <stdlib.h>
+#include <sys/wait.h>
+
+#include <cstdio>
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 
@@ -18,6 +23,24 @@ inline std::string FixturePath(const std::string& relative) {
     return (fs::path(root) / "tests" / "fixtures" / relative).string();
   return (fs::path(__FILE__).parent_path().parent_path() / "fixtures" / relative).string();
 }
+
+// Path of the source tree's `relative` (tests/..., docs/...), the same way.
+inline std::string SourcePath(const std::string& relative) {
+  namespace fs = std::filesystem;
+  if (const char* root = std::getenv("DSAG_SOURCE_DIR"))
+    return (fs::path(root) / relative).string();
+  return (fs::path(__FILE__).parent_path().parent_path().parent_path() / relative).string();
+}
+
+// The whole content of a file ("" when it cannot be read).
+inline std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Runs `command` with /bin/sh, stdout and stderr into *output; its exit code
+// (-1 when it did not exit normally).
+int RunShell(const std::string& command, std::string* output);
 
 // A fresh empty folder under the system temp dir (unique per process and
 // object), removed with everything in it by the destructor.
@@ -41,5 +64,14 @@ class TempDir {
  private:
   std::string path_;
 };
+
+inline int RunShell(const std::string& command, std::string* output) {
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return -1;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) output->append(buf, n);
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
 
 }  // namespace dsag::testing
