@@ -12,8 +12,10 @@
 namespace dsag::cli {
 
 int RunMetrics(int argc, char** argv) {
-  CLI::App app("Score a generated set on plain arrays: MMD-A/MMD-S, FID, diversity",
-               "dsag metrics");
+  CLI::App app(
+      "Scores of a generated set: score (the paper's Table 2 row, reports, CI gate) and table; "
+      "mmd, fid and diversity on plain arrays",
+      "dsag metrics");
   app.require_subcommand(1);
   CommonOptions common;
   bool json = false;

@@ -219,6 +219,27 @@ void DumpForAudit(const std::string& dir, const metrics::ScoreSide& real,
   formats::WriteNpz((d / "draws.npz").string(), draws, /*compressed=*/true);
 }
 
+// Refuses, before any work, an --out that is a file, and any output that is
+// one of the inputs (e.g. --out run1 --baseline run1/metrics.json).
+void CheckOutputs(const ScoreCommand& c) {
+  std::error_code ec;
+  if (fs::exists(c.out, ec) && !fs::is_directory(c.out, ec))
+    throw core::UsageError("--out " + c.out + ": is a file, not a folder");
+  const std::vector<std::string> inputs = {c.real.path,       c.real.labels,      c.real.lengths,
+                                           c.generated.path,  c.generated.labels, c.generated.lengths,
+                                           c.classifier,      c.baseline};
+  std::vector<std::string> outputs;
+  for (const char* f : {"metrics.json", "metrics.md", "metrics.csv", "per_class.csv",
+                        "per_class_fid.png", "comparison.md"})
+    outputs.push_back((fs::path(c.out) / f).string());
+  if (!c.save_real.empty()) outputs.push_back(c.save_real);
+  for (const std::string& o : outputs)
+    for (const std::string& i : inputs)
+      if (!i.empty() && fs::exists(o, ec) && fs::equivalent(o, i, ec))
+        throw core::UsageError("output " + o + " is the input " + i +
+                               ": choose another --out (inputs are never overwritten)");
+}
+
 std::string RunFolderOrFile(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return (fs::path(path) / "metrics.json").string();
@@ -412,6 +433,7 @@ int RunScore(const ScoreCommand& c) {
   o.interval = metrics::ParseIntervalRule(c.interval);
   if (const std::string e = o.Check(); !e.empty()) throw core::UsageError(e);
   if (c.out.empty()) throw core::UsageError("--out must name the folder for the reports");
+  CheckOutputs(c);
   if (!c.save_real.empty() && fs::exists(c.save_real))
     throw core::InputError(c.save_real, "", "exists; --save-real never overwrites (remove it first)");
   metrics::GateOptions gate;

@@ -222,6 +222,12 @@ TEST_F(ScoreCommandsTest, BaselineGateExitsThreeOnlyOnARegression) {
   const CommandResult bad = Score(dir_->File("g6"), {"--baseline", dir_->File("notmetrics.json")});
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("summary"), std::string::npos) << bad.err;
+  // The baseline inside --out would be overwritten: refused before any work, left as it was.
+  const std::string before = Slurp(base + "/metrics.json");
+  const CommandResult self = Score(base, {"--baseline", base + "/metrics.json"});
+  EXPECT_EQ(self.exit_code, 1);
+  EXPECT_NE(self.err.find("inputs are never overwritten"), std::string::npos) << self.err;
+  EXPECT_EQ(Slurp(base + "/metrics.json"), before);
 }
 
 TEST_F(ScoreCommandsTest, SavedRealSideScoresLikeTheDatasetItCameFrom) {
@@ -356,11 +362,14 @@ TEST_F(ScoreCommandsTest, BadInputsAreRefusedWithExitOneAndNoReport) {
       {{"--split", "xsub:test", "--generated", data_, "--labels-generated", dir_->File("one.npy")},
        "carries its labels"},
       {{"--split", "xsub:test", "--generated", gen_, "--frames", "-1"}, "--frames"},
+      {{"--split", "xsub:test", "--generated", gen_, "--out", gen_}, "is a file, not a folder"},
   };
   formats::WriteNpy(dir_->File("one.npy"), formats::NpyArray::FromInt64({1}, {0}));
   for (const Case& c : cases) {
     std::vector<std::string> args = {"metrics", "score", "--real", data_, "--classifier", clf,
-                                     "--out", dir_->File("bad"), "--repeats", "2"};
+                                     "--repeats", "2"};
+    if (std::find(c.args.begin(), c.args.end(), "--out") == c.args.end())
+      args.insert(args.end(), {"--out", dir_->File("bad")});
     args.insert(args.end(), c.args.begin(), c.args.end());
     const CommandResult r = RunDsag(args);
     EXPECT_EQ(r.exit_code, 1) << c.needle << "\n" << r.err;
