@@ -236,13 +236,27 @@ int Train(const TrainCli& c) {
 
 // ---------------------------------------------------------------- eval / features
 struct EvalCli {
-  std::string data, split = "xsub", model, out, features, logits;
+  std::string data, split = "xsub", model, out, features, logits, labels, lengths;
   bool json = false;
+  bool split_given = false;
 };
+
+// The set to evaluate: a dataset's split (test part unless named), or NumPy
+// joints with their labels, whose numbers index the classifier's classes.
+MotionSet OpenEvalSet(const EvalCli& c, const ClassifierInfo& info) {
+  if (formats::DetectMotionFile(c.data) == formats::MotionFileKind::kDataset)
+    return MotionSet::Open({c.data, SplitOrAll(c.split, formats::SplitPart::kTest), c.labels,
+                            c.lengths, "--data"});
+  if (c.split_given)
+    throw core::UsageError("--split: " + c.data + " is NumPy, which has no splits");
+  MotionSet set = MotionSet::Open({c.data, {}, c.labels, c.lengths, "--data"});
+  set.AdoptClassTable(info.class_names, info.class_source_ids, "the classifier " + c.model);
+  return set;
+}
 
 int Eval(const EvalCli& c) {
   LoadedClassifier clf = classifier::LoadClassifier(c.model);
-  const MotionSet set(c.data, SplitOrAll(c.split, formats::SplitPart::kTest));
+  const MotionSet set = OpenEvalSet(c, clf.info);
   const std::vector<int> class_of_label = classifier::MatchClasses(clf.info, set, c.model);
   const classifier::Inference inf =
       classifier::RunInference(*clf.model, clf.info.transform, set, class_of_label);
@@ -294,7 +308,7 @@ int Eval(const EvalCli& c) {
 int Features(const EvalCli& c) {
   if (c.features.empty()) throw core::UsageError("--out must name the features .npy file");
   LoadedClassifier clf = classifier::LoadClassifier(c.model);
-  const MotionSet set(c.data, SplitOrAll(c.split, formats::SplitPart::kTest));
+  const MotionSet set = OpenEvalSet(c, clf.info);
   const std::vector<int> class_of_label = classifier::MatchClasses(clf.info, set, c.model);
   const classifier::Inference inf =
       classifier::RunInference(*clf.model, clf.info.transform, set, class_of_label);
@@ -410,8 +424,16 @@ int RunClassifier(int argc, char** argv) {
 
   // eval and features read the same inputs.
   const auto add_inputs = [&](CLI::App* sub, EvalCli* c) {
-    sub->add_option("--data", c->data, "Dataset .h5")->required();
-    sub->add_option("--split", c->split, "xsub | xset | NAME[:test|:train], or all")->capture_default_str();
+    sub->add_option("--data", c->data, "Dataset .h5, joints .npy (with --labels) or .npz")
+        ->required()
+        ->check(CLI::ExistingFile);
+    sub->add_option("--split", c->split, "Of a dataset: xsub | xset | NAME[:test|:train], or all")
+        ->capture_default_str()
+        ->each([c](const std::string&) { c->split_given = true; });
+    sub->add_option("--labels", c->labels, "Labels (N,) .npy of a joints .npy (classifier's classes)")
+        ->check(CLI::ExistingFile);
+    sub->add_option("--lengths", c->lengths, "Frame counts (N,) .npy of a joints .npy")
+        ->check(CLI::ExistingFile);
     sub->add_option("--model", c->model, "Classifier NAME.pt (with NAME.json)")->required();
     sub->add_flag("--json", c->json, "Print one JSON object");
     AddCommonOptions(sub, &common);

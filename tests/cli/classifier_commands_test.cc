@@ -101,6 +101,61 @@ TEST_F(ClassifierCommandsTest, FeaturesAreDeterministicAndShapedNByC) {
   EXPECT_EQ(Slurp(dir_->File("f1.npy")), Slurp(dir_->File("f2.npy")));
 }
 
+TEST_F(ClassifierCommandsTest, NumpyFormsGiveTheFeaturesOfTheSameSequencesInADataset) {
+  // The test split as one .npz, padded to the longest with lengths: the
+  // features equal the dataset's, and eval reads labels as the classifier's classes.
+  const core::Dataset d = formats::ReadDataset(data_);
+  int T = 0;
+  for (const auto& s : d.sequences) T = std::max(T, s.num_frames);
+  const int J = d.skeleton.num_joints();
+  std::vector<float> joints;
+  std::vector<int64_t> labels, lengths;
+  for (const auto& s : d.sequences) {
+    if (s.splits.at("cross_subject") != 1) continue;
+    for (int t = 0; t < T; ++t)
+      for (int k = 0; k < J * 3; ++k)
+        joints.push_back(t < s.num_frames ? s.actors[0].joints[t * J * 3 + k] : 0.0f);
+    labels.push_back(s.label);
+    lengths.push_back(s.num_frames);
+  }
+  // Class 2 has two actors in the dataset: keep only one-actor classes.
+  std::vector<float> j1;
+  std::vector<int64_t> l1, n1;
+  for (size_t i = 0; i < labels.size(); ++i)
+    if (labels[i] != 2) {
+      j1.insert(j1.end(), joints.begin() + i * T * J * 3, joints.begin() + (i + 1) * T * J * 3);
+      l1.push_back(labels[i]);
+      n1.push_back(lengths[i]);
+    }
+  const int64_t n = static_cast<int64_t>(l1.size());
+  formats::NpzArchive a;
+  a["joints"] = formats::NpyArray::FromFloat({n, T, J, 3}, j1);
+  a["labels"] = formats::NpyArray::FromInt64({n}, l1);
+  a["lengths"] = formats::NpyArray::FromInt64({n}, n1);
+  formats::WriteNpz(dir_->File("test.npz"), a, true);
+  ASSERT_EQ(RunDsag({"classifier", "features", "--data", dir_->File("test.npz"), "--model",
+                     dir_->File("clf.pt"), "--out", dir_->File("fn.npy")})
+                .exit_code,
+            0);
+  ASSERT_EQ(RunDsag({"classifier", "features", "--data", data_, "--split", "xsub:test", "--model",
+                     dir_->File("clf.pt"), "--out", dir_->File("fd.npy")})
+                .exit_code,
+            0);
+  const std::vector<float> fn = formats::ReadNpy(dir_->File("fn.npy")).ToFloat();
+  const std::vector<float> fd = formats::ReadNpy(dir_->File("fd.npy")).ToFloat();
+  ASSERT_EQ(fn.size(), static_cast<size_t>(n) * 64);
+  // Dataset rows in file order; the one-actor rows are the first n (classes 0, 1 come first).
+  for (size_t k = 0; k < fn.size(); ++k) ASSERT_EQ(fn[k], fd[k]) << k;
+  const CommandResult e = RunDsag({"classifier", "eval", "--data", dir_->File("test.npz"),
+                                   "--model", dir_->File("clf.pt"), "--json"});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(nlohmann::json::parse(e.out)["n"], n);
+  const CommandResult split = RunDsag({"classifier", "eval", "--data", dir_->File("test.npz"),
+                                       "--split", "xsub", "--model", dir_->File("clf.pt")});
+  EXPECT_EQ(split.exit_code, 1);
+  EXPECT_NE(split.err.find("no splits"), std::string::npos) << split.err;
+}
+
 TEST_F(ClassifierCommandsTest, ExportAndImportRoundTripAndImportChecksTheClasses) {
   const CommandResult e = RunDsag({"classifier", "export", dir_->File("clf.pt"), "--out", dir_->File("sd.pt")});
   ASSERT_EQ(e.exit_code, 0) << e.err;
