@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "formats/npy.h"
 #include "formats/split.h"
+#include "metrics/saved_real.h"
 #ifdef DSAG_WITH_TORCH
 #include "classifier/checkpoint.h"
 #include "classifier/train.h"
@@ -246,146 +247,6 @@ std::string RunFolderOrFile(const std::string& path) {
   return path;
 }
 
-// The real side as the protocol needs it, from a dataset/NumPy set or from a
-// file --save-real wrote.
-struct RealInput {
-  std::string describe;
-  std::vector<std::string> class_names;
-  std::vector<int> class_source_ids;
-  std::string table_from;
-  std::string topology;  // "" when unknown
-  metrics::ScoreSide side;
-  ordered_json json;
-  std::string saved_length;      // the saved side's length policy
-  std::string saved_classifier;  // checksum of the classifier of saved features, "" none
-  bool saved = false;
-  bool has_features = false;
-};
-
-constexpr char kSavedRealFormat[] = "dsag-real-side";
-
-bool IsSavedReal(const std::string& path) {
-  if (formats::DetectMotionFile(path) != formats::MotionFileKind::kNpz) return false;
-  const std::vector<std::string> keys = formats::ListNpzKeys(path);
-  return std::find(keys.begin(), keys.end(), "dsag_real_meta") != keys.end();
-}
-
-RealInput LoadSavedReal(const std::string& path) {
-  const formats::NpzArchive a = formats::ReadNpz(path);
-  nlohmann::json meta;
-  try {
-    const std::vector<std::string> text = a.at("dsag_real_meta").ToStrings();
-    if (text.size() != 1) throw core::InputError(path, "dsag_real_meta", "expected one string");
-    meta = nlohmann::json::parse(text[0]);
-    if (meta.value("format", "") != kSavedRealFormat || meta.value("format_version", 0) != 1)
-      throw core::InputError(path, "dsag_real_meta",
-                             std::string("expected format ") + kSavedRealFormat + " version 1");
-  } catch (const nlohmann::json::exception& e) {
-    throw core::InputError(path, "dsag_real_meta", std::string("is not valid: ") + e.what());
-  }
-  RealInput r;
-  r.saved = true;
-  try {
-    r.describe = path + " (saved from " + meta.at("real").get<std::string>() + ")";
-    r.class_names = meta.at("class_names").get<std::vector<std::string>>();
-    r.class_source_ids = meta.at("class_source_ids").get<std::vector<int>>();
-    r.topology = meta.at("topology").is_null() ? "" : meta.at("topology").get<std::string>();
-    r.saved_classifier =
-        meta.at("classifier_checksum").is_null() ? "" : meta.at("classifier_checksum").get<std::string>();
-    r.json = meta.at("inputs_real");
-    r.saved_length = meta.at("length_policy").get<std::string>();
-  } catch (const nlohmann::json::exception& e) {
-    throw core::InputError(path, "dsag_real_meta", std::string("incomplete: ") + e.what());
-  }
-  r.table_from = r.describe;
-  metrics::ScoreSide& s = r.side;
-  s.name = r.describe;
-  for (const char* key : {"joints", "classes"})
-    if (!a.count(key)) throw core::InputError(path, key, "missing from a saved real side");
-  const formats::NpyArray& j = a.at("joints");
-  if (j.shape.size() != 3 || j.dtype != formats::DType::kFloat32)
-    throw core::InputError(path, "joints", "expected float32 (N, T, values per frame)");
-  s.n = j.shape[0], s.frames = j.shape[1], s.dim = j.shape[2];
-  s.joints = j.ToFloat();
-  const std::vector<int64_t> classes = a.at("classes").ToInt64();
-  if (static_cast<int64_t>(classes.size()) != s.n)
-    throw core::InputError(path, "classes", "expected one per row of joints");
-  for (int64_t v : classes) {
-    if (v < 0 || v >= static_cast<int64_t>(r.class_names.size()))
-      throw core::InputError(path, "classes", "a class outside the saved class table");
-    s.classes.push_back(static_cast<int>(v));
-  }
-  s.raw_checksum = r.json.value("joints_checksum", "");
-  r.has_features = a.count("features") > 0;
-  if (r.has_features) {
-    for (const char* key : {"logits", "target"})
-      if (!a.count(key)) throw core::InputError(path, key, "missing beside features");
-    const formats::NpyArray& f = a.at("features");
-    const formats::NpyArray& l = a.at("logits");
-    if (f.shape.size() != 2 || f.shape[0] != s.n || l.shape.size() != 2 || l.shape[0] != s.n)
-      throw core::InputError(path, "features", "expected (N, F) features and (N, C) logits");
-    s.feature_dim = f.shape[1];
-    s.num_logits = static_cast<int>(l.shape[1]);
-    s.features = f.ToFloat();
-    s.logits = l.ToFloat();
-    for (int64_t v : a.at("target").ToInt64()) s.target.push_back(static_cast<int>(v));
-    if (static_cast<int64_t>(s.target.size()) != s.n)
-      throw core::InputError(path, "target", "expected one per row");
-  }
-  for (float v : s.joints)
-    if (!std::isfinite(v)) throw core::InputError(path, "joints", "holds NaN or infinity");
-  return r;
-}
-
-// What a later score needs of the real side, as one .npz (never overwritten).
-void SaveReal(const std::string& path, const RealInput& r, const metrics::ScoreOptions& o,
-              int actors, const std::string& classifier_checksum,
-              const std::vector<int64_t>& rows) {
-  if (fs::exists(path))
-    throw core::InputError(path, "", "exists; --save-real never overwrites (remove it first)");
-  const metrics::ScoreSide& s = r.side;
-  std::vector<float> joints, features, logits;
-  std::vector<int64_t> classes, target;
-  const int64_t width = s.frames * s.dim;
-  for (int64_t i : rows) {
-    joints.insert(joints.end(), s.joints.begin() + i * width, s.joints.begin() + (i + 1) * width);
-    classes.push_back(s.classes[i]);
-    if (!s.features.empty()) {
-      features.insert(features.end(), s.features.begin() + i * s.feature_dim,
-                      s.features.begin() + (i + 1) * s.feature_dim);
-      logits.insert(logits.end(), s.logits.begin() + i * s.num_logits,
-                    s.logits.begin() + (i + 1) * s.num_logits);
-      target.push_back(s.target[i]);
-    }
-  }
-  const int64_t n = static_cast<int64_t>(rows.size());
-  ordered_json meta;
-  meta["format"] = kSavedRealFormat;
-  meta["format_version"] = 1;
-  meta["real"] = r.describe;
-  meta["frames"] = s.frames;
-  meta["values_per_frame"] = s.dim;
-  meta["actors"] = actors;
-  meta["length_policy"] = metrics::LengthPolicyName(o.length);
-  meta["topology"] = r.topology.empty() ? ordered_json(nullptr) : ordered_json(r.topology);
-  meta["class_names"] = r.class_names;
-  meta["class_source_ids"] = r.class_source_ids;
-  meta["classifier_checksum"] =
-      classifier_checksum.empty() ? ordered_json(nullptr) : ordered_json(classifier_checksum);
-  meta["inputs_real"] = r.json;
-  meta["dsag_version"] = DsagVersion();
-  formats::NpzArchive a;
-  a["dsag_real_meta"] = formats::NpyArray::FromStrings({1}, {meta.dump()});
-  a["joints"] = formats::NpyArray::FromFloat({n, s.frames, s.dim}, joints);
-  a["classes"] = formats::NpyArray::FromInt64({n}, classes);
-  if (!features.empty()) {
-    a["features"] = formats::NpyArray::FromFloat({n, s.feature_dim}, features);
-    a["logits"] = formats::NpyArray::FromFloat({n, s.num_logits}, logits);
-    a["target"] = formats::NpyArray::FromInt64({n}, target);
-  }
-  formats::WriteNpz(path, a, /*compressed=*/true);
-}
-
 ordered_json SetJson(const formats::MotionSet& s, const metrics::ScoreSide& p,
                      const formats::MotionSpec& spec) {
   ordered_json j;
@@ -446,7 +307,7 @@ int RunScore(const ScoreCommand& c) {
   real_spec.role = "--real";
   gen_spec.role = "--generated";
   if (!c.real_split.empty()) real_spec.split = formats::ParseSplit(c.real_split);
-  const bool saved = IsSavedReal(real_spec.path);
+  const bool saved = metrics::IsSavedReal(real_spec.path);
   if (saved && (!real_spec.split.name.empty() || !real_spec.labels.empty()))
     throw core::UsageError("--real " + real_spec.path +
                            " was written by --save-real: it is one split already, give no "
@@ -456,9 +317,9 @@ int RunScore(const ScoreCommand& c) {
     throw core::UsageError("--real " + real_spec.path +
                            " is a dataset: name the split to score against, e.g. --split xsub:test");
   std::optional<formats::MotionSet> real_set;
-  RealInput real;
+  metrics::RealSide real;
   if (saved) {
-    real = LoadSavedReal(real_spec.path);
+    real = metrics::ReadSavedReal(real_spec.path);
     const std::string want = c.length.empty() ? "" : c.length == "pad" ? "pad_last" : "resample_linear";
     if (!want.empty() && want != real.saved_length)
       throw core::UsageError("--length " + c.length + ": " + real_spec.path + " was saved with " +
@@ -615,7 +476,8 @@ int RunScore(const ScoreCommand& c) {
   WriteTextFile((out / "metrics.csv").string(), metrics::ScoreCsv(j));
   WriteTextFile((out / "per_class.csv").string(), metrics::PerClassCsv(j));
   if (!c.save_real.empty())
-    SaveReal(c.save_real, real, o, actors, classifier_checksum, result.real_scored);
+    metrics::WriteSavedReal(c.save_real, real, o, actors, classifier_checksum, result.real_scored,
+                            DsagVersion());
 #ifdef DSAG_WITH_TORCH
   if (result.with_classifier)
     WritePerClassFid((out / "per_class_fid.png").string(), j,

@@ -139,45 +139,41 @@ MotionSet MotionSet::Open(const MotionSpec& spec) {
     throw core::InputError(spec.path, "",
                            spec.role + " is a NumPy file, which has no splits (a split selects "
                                        "sequences of a dataset .h5)");
-  NpyArray joints, labels, lengths;
-  std::string joints_src = spec.path, labels_src, lengths_src;
-  bool have_lengths = false;
   if (kind == MotionFileKind::kNpz) {
     if (!spec.labels.empty() || !spec.lengths.empty())
       throw core::InputError(spec.path, "",
                              spec.role + " is an .npz: its labels and lengths belong inside it");
-    const NpzArchive archive = ReadNpz(spec.path);
-    for (const char* key : {"joints", "labels"})
-      if (!archive.count(key))
-        throw core::InputError(spec.path, key,
-                               "missing: an .npz motion set holds joints (N, T, ...) and labels "
-                               "(N,) [and lengths (N,)]");
-    joints = archive.at("joints");
-    labels = archive.at("labels");
-    joints_src = spec.path + ":joints";
-    labels_src = spec.path + ":labels";
-    if (archive.count("lengths")) {
-      lengths = archive.at("lengths");
-      lengths_src = spec.path + ":lengths";
-      have_lengths = true;
-    }
-  } else {
-    if (spec.labels.empty())
-      throw core::InputError(spec.path, "labels",
-                             spec.role + " is a joints .npy: give its labels (N,) .npy too");
-    joints = ReadNpy(spec.path);
-    labels = ReadNpy(spec.labels);
-    labels_src = spec.labels;
-    if (!spec.lengths.empty()) {
-      lengths = ReadNpy(spec.lengths);
-      lengths_src = spec.lengths;
-      have_lengths = true;
-    }
+    return FromNpz(ReadNpz(spec.path), spec.path);
   }
+  if (spec.labels.empty())
+    throw core::InputError(spec.path, "labels",
+                           spec.role + " is a joints .npy: give its labels (N,) .npy too");
+  const NpyArray lengths = spec.lengths.empty() ? NpyArray() : ReadNpy(spec.lengths);
+  return FromArrays(ReadNpy(spec.path), ReadNpy(spec.labels),
+                    spec.lengths.empty() ? nullptr : &lengths, spec.path, spec.path, spec.labels,
+                    spec.lengths);
+}
+
+MotionSet MotionSet::FromNpz(const NpzArchive& archive, const std::string& path) {
+  for (const char* key : {"joints", "labels"})
+    if (!archive.count(key))
+      throw core::InputError(path, key,
+                             "missing: an .npz motion set holds joints (N, T, ...) and labels "
+                             "(N,) [and lengths (N,)]");
+  const NpyArray* lengths = archive.count("lengths") ? &archive.at("lengths") : nullptr;
+  return FromArrays(archive.at("joints"), archive.at("labels"), lengths, path, path + ":joints",
+                    path + ":labels", path + ":lengths");
+}
+
+MotionSet MotionSet::FromArrays(const NpyArray& joints, const NpyArray& labels,
+                                const NpyArray* lengths, const std::string& path,
+                                const std::string& joints_src, const std::string& labels_src,
+                                const std::string& lengths_src) {
+  const bool have_lengths = lengths != nullptr;
   MotionSet set;
   Impl& m = *set.impl_;
-  m.path = spec.path;
-  m.describe = spec.path;
+  m.path = path;
+  m.describe = path;
   m.source_kind = "numpy";
   if (joints.dtype != DType::kFloat32 && joints.dtype != DType::kFloat64)
     throw core::InputError(joints_src, "joints", "expected float32 or float64 values");
@@ -213,7 +209,7 @@ MotionSet MotionSet::Open(const MotionSpec& spec) {
   }
   m.lengths.assign(n, m.max_frames);
   if (have_lengths) {
-    const std::vector<int64_t> l = IntegerVector(lengths, lengths_src, "lengths", n);
+    const std::vector<int64_t> l = IntegerVector(*lengths, lengths_src, "lengths", n);
     for (int64_t i = 0; i < n; ++i) {
       if (l[i] < 1 || l[i] > m.max_frames)
         throw core::InputError(lengths_src, "lengths",

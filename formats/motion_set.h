@@ -27,6 +27,7 @@
 
 #include "core/sequence.h"
 #include "core/skeleton.h"
+#include "formats/npy.h"
 #include "formats/split.h"
 
 namespace dsag::formats {
@@ -57,6 +58,8 @@ class MotionSet {
   // a split given for NumPy, labels missing or not one per sequence, a
   // negative label, lengths outside [1, T], a non-finite joint value.
   static MotionSet Open(const MotionSpec& spec);
+  // An .npz already in memory (members joints, labels [, lengths]).
+  static MotionSet FromNpz(const NpzArchive& archive, const std::string& path);
 
   bool is_dataset() const;
   const std::string& path() const;
@@ -104,6 +107,10 @@ class MotionSet {
 
  private:
   MotionSet();
+  static MotionSet FromArrays(const NpyArray& joints, const NpyArray& labels,
+                              const NpyArray* lengths, const std::string& path,
+                              const std::string& joints_src, const std::string& labels_src,
+                              const std::string& lengths_src);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -22,6 +22,7 @@ dsag_library(metrics
     report.cc
     score.cc
     score_report.cc
+    saved_real.cc
   DEPS
     dsag_core dsag_formats TBB::tbb Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
     ${DSAG_OPENBLAS_LIBRARY})
