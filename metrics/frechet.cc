@@ -19,21 +19,33 @@ struct TraceSqrt {
 
 // tr sqrt(S1 S2) via the symmetric S1^1/2 S2 S1^1/2; nullopt when an
 // eigensolver fails or the result is not finite (the reference's retry case).
-// Eigenvalues below numpy's matrix_rank tolerance (max |l| * D * eps) are
-// rounding noise of a rank-deficient matrix; they are taken as 0 because their
+//
+// A covariance's eigenvalues below numpy's matrix_rank tolerance
+// (max |l| * D * eps) are rounding noise of a rank-deficient matrix: they are
+// its numerical nullity. The product then has at least that many zero
+// eigenvalues, and exactly that many of its smallest are dropped, because their
 // square roots (about 1e-7 for noise of 1e-14) would bias the trace upwards.
-Eigen::VectorXd RootOfSpectrum(const Eigen::VectorXd& eigenvalues) {
-  if (eigenvalues.size() == 0) return eigenvalues;
+// Every other eigenvalue counts, however small (negative ones clipped at 0), as
+// scipy's sqrtm in the reference counts it: dropping small but real
+// eigenvalues of a full-rank product moved a near-zero FID by 3e-4 relative.
+Eigen::Index NumericalNullity(const Eigen::VectorXd& eigenvalues) {
+  if (eigenvalues.size() == 0) return 0;
   const double tolerance = eigenvalues.cwiseAbs().maxCoeff() *
                            static_cast<double>(eigenvalues.size()) *
                            std::numeric_limits<double>::epsilon();
-  return eigenvalues.unaryExpr([&](double l) { return l > tolerance ? std::sqrt(l) : 0.0; });
+  return (eigenvalues.array() <= tolerance).count();
 }
 
 std::optional<TraceSqrt> TraceSqrtProduct(const Eigen::MatrixXd& s1, const Eigen::MatrixXd& s2) {
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> first(s1);
   if (first.info() != Eigen::Success) return std::nullopt;
-  const Eigen::VectorXd root = RootOfSpectrum(first.eigenvalues());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> second(s2, Eigen::EigenvaluesOnly);
+  if (second.info() != Eigen::Success) return std::nullopt;
+  const Eigen::Index null1 = NumericalNullity(first.eigenvalues());
+  const Eigen::Index nullity = std::max(null1, NumericalNullity(second.eigenvalues()));
+  // Eigen returns eigenvalues in ascending order: the first null1 are the noise.
+  Eigen::VectorXd root = first.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  root.head(null1).setZero();
   const Eigen::MatrixXd s1_half =
       first.eigenvectors() * root.asDiagonal() * first.eigenvectors().transpose();
   Eigen::MatrixXd m = s1_half * s2 * s1_half;
@@ -41,9 +53,11 @@ std::optional<TraceSqrt> TraceSqrtProduct(const Eigen::MatrixXd& s1, const Eigen
   if (!m.allFinite()) return std::nullopt;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> product(m, Eigen::EigenvaluesOnly);
   if (product.info() != Eigen::Success) return std::nullopt;
+  const Eigen::VectorXd& l = product.eigenvalues();
   TraceSqrt out;
-  out.min_eigenvalue = product.eigenvalues().size() ? product.eigenvalues().minCoeff() : 0.0;
-  out.trace = RootOfSpectrum(product.eigenvalues()).sum();
+  out.min_eigenvalue = l.size() ? l.minCoeff() : 0.0;
+  for (Eigen::Index i = std::min<Eigen::Index>(nullity, l.size()); i < l.size(); ++i)
+    out.trace += std::sqrt(std::max(l[i], 0.0));
   if (!std::isfinite(out.trace)) return std::nullopt;
   return out;
 }

@@ -30,12 +30,12 @@ int RunPython(const std::string& args, std::string* out) {
 // A generated set: the test split's joints cut or padded to 32 frames, with
 // noise of `sigma` metres, times `scale`, as an .npz.
 void WriteGenerated(const std::string& data, const std::string& path, double sigma, double scale = 1.0,
-                    int label_offset = 0, int copies = 2) {
+                    int label_offset = 0, int copies = 2, uint32_t seed = 12345) {
   const core::Dataset d = formats::ReadDataset(data);
   const int T = 32, J = d.skeleton.num_joints();
   std::vector<float> joints;
   std::vector<int64_t> labels, lengths;
-  uint32_t state = 12345;
+  uint32_t state = seed;
   auto noise = [&] {
     state = state * 1664525u + 1013904223u;
     return (static_cast<double>(state >> 8) / (1 << 24) - 0.5) * 2.0 * sigma;
@@ -137,6 +137,33 @@ TEST_F(ScoreCommandsTest, AgreesWithNumpyScipyOnTheSameFeaturesAndDraws) {
   EXPECT_EQ(Slurp(out + "/metrics.csv").substr(0, 38), "metric,mean,half_width,sigma,count,rul");
   EXPECT_NE(Slurp(out + "/per_class.csv").find("\n2,shake hands,3,6,3,3,"), std::string::npos)
       << Slurp(out + "/per_class.csv");
+}
+
+TEST_F(ScoreCommandsTest, PerClassFidAgreesWhereClassesOutnumberTheFeatureDimensions) {
+  // 72 per class > 64 feature dimensions: per-class FID is full rank and
+  // checked against pytorch-fid's route too. Two NumPy sets, T cut to 4.
+  WriteGenerated(data_, dir_->File("big_real.npz"), 0.02, 1.0, 0, 24, 1);
+  WriteGenerated(data_, dir_->File("big_gen.npz"), 0.02, 1.0, 0, 24, 2);
+  const std::string out = dir_->File("big"), dump = dir_->File("big-dump");
+  const CommandResult r = RunDsag({"metrics", "score", "--real", dir_->File("big_real.npz"),
+                                   "--generated", dir_->File("big_gen.npz"), "--classifier",
+                                   dir_->File("clf.pt"), "--out", out, "--frames", "4",
+                                   "--repeats", "3", "--per-class", "70", "--no-cache", "--dump",
+                                   dump});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string py;
+  ASSERT_EQ(RunPython(SourcePath("tests/cli/score_reference.py") + " " + dump + " " + out +
+                          "/metrics.json",
+                      &py),
+            0)
+      << py;
+  const nlohmann::json check = nlohmann::json::parse(py);
+  EXPECT_TRUE(check["ok"].get<bool>()) << py;
+  EXPECT_EQ(check["classes_fid_checked"], 3) << py;
+  const nlohmann::json m = ReadJson(out + "/metrics.json");
+  EXPECT_EQ(m["inputs"]["class_table_from"].get<std::string>().find("the classifier"), 0u);
+  EXPECT_EQ(m["inputs"]["class_names"][1], "bend right knee");
+  for (const auto& c : m["classes"]) EXPECT_FALSE(c["fid_rank_deficient"].get<bool>());
 }
 
 TEST_F(ScoreCommandsTest, SameInputsAndSeedGiveTheSameNumbersWhateverTheThreads) {

@@ -48,6 +48,7 @@ def main():
         acc_real = float(np.mean(np.argmax(real_l[scored], axis=1) == real_t[scored]))
         check("real_accuracy", m["real_accuracy"], acc_real)
 
+    class_fid = {}  # class index -> per-replication FIDs (classes with more samples than dimensions)
     per_rep = {k: [] for k in ("mmd_a", "mmd_s", "fid", "diversity", "multimodality", "accuracy")}
     for r, rep in enumerate(m["replications"]):
         mg, mr = draws["mmd_generated_%d" % r], draws["mmd_real_%d" % r]
@@ -67,6 +68,15 @@ def main():
                                                       np.cov(x, rowvar=False))
         check("replication %d fid" % r, rep["fid"], float(fid), tol=1e-5)
         per_rep["fid"].append(float(fid))
+        for c in m["classes"]:
+            if c["fid_rank_deficient"]:
+                continue
+            k = c["index"]
+            xr, xg = real_f[scored][real_c[scored] == k], x[gen_c[g] == k]
+            f_c, _ = reference.calculate_frechet_distance(
+                np.mean(xr, axis=0), np.cov(xr, rowvar=False), np.mean(xg, axis=0),
+                np.cov(xg, rowvar=False))
+            class_fid.setdefault(k, []).append(float(f_c))
         acc = float(np.mean(np.argmax(gen_l[g], axis=1) == gen_t[g]))
         check("replication %d accuracy" % r, rep["accuracy"], acc)
         per_rep["accuracy"].append(acc)
@@ -85,6 +95,9 @@ def main():
         per_rep["diversity"].append(abs(ds["gen"][0] - ds["real"][0]))
         per_rep["multimodality"].append(abs(ds["gen"][1] - ds["real"][1]))
 
+    for c in m["classes"]:
+        if c["index"] in class_fid:
+            check("class %s fid" % c["name"], c["fid"], float(np.mean(class_fid[c["index"]])), tol=1e-5)
     R = len(m["replications"])
     for name, values in per_rep.items():
         if not values:
@@ -100,7 +113,7 @@ def main():
             problems.append("summary %s half_width: dsag %.17g, reference %.17g" %
                             (name, m["summary"][name]["half_width"], half))
     print(json.dumps({"ok": not problems, "worst_relative": worst[0], "problems": problems[:20],
-                      "replications": R}))
+                      "replications": R, "classes_fid_checked": len(class_fid)}))
 
 
 if __name__ == "__main__":
