@@ -81,7 +81,7 @@ void WriteLogCsv(const std::string& path, const std::vector<EpochLog>& log) {
                   e.train_accuracy, e.val_accuracy, e.seconds);
     text += line;
   }
-  formats::WriteFileAtomic(path, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+  formats::WriteFileAtomic(path, text);
 }
 
 nlohmann::ordered_json LogJson(const std::vector<EpochLog>& log) {

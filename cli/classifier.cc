@@ -114,10 +114,6 @@ std::vector<int> Truth(const MotionSet& set, const std::vector<int>& class_of_la
   return t;
 }
 
-void WriteText(const std::string& path, const std::string& text) {
-  formats::WriteFileAtomic(path, reinterpret_cast<const uint8_t*>(text.data()), text.size());
-}
-
 // ---------------------------------------------------------------- train
 struct TrainCli {
   std::string data, split = "xsub", config, out, device = "cpu";
@@ -266,11 +262,7 @@ int Eval(const EvalCli& c) {
   j["split"] = c.split;
   j["model"] = c.model;
   if (!c.out.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(c.out, ec);
-    if (ec || !std::filesystem::is_directory(c.out))
-      throw core::UsageError("--out " + c.out + ": cannot make this folder (" +
-                             (ec ? ec.message() : std::string("a file is in the way")) + ")");
+    MakeOutputFolder(c.out, "--out");
     std::string csv = "truth\\predicted";
     for (const auto& n : clf.info.class_names) csv += "," + n;
     csv += "\n";
@@ -288,8 +280,8 @@ int Eval(const EvalCli& c) {
       names.push_back(clf.info.class_names[t]);
       acc.push_back(a);
     }
-    WriteText(c.out + "/confusion.csv", csv);
-    WriteText(c.out + "/per_class.csv", per);
+    formats::WriteFileAtomic(c.out + "/confusion.csv", csv);
+    formats::WriteFileAtomic(c.out + "/per_class.csv", per);
     render::ChartOptions chart;
     chart.title = fmt::format("per-class top-1 ({} sequences, top-1 {:.3f})", e.n, e.top1);
     chart.y_label = "accuracy";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include <spdlog/spdlog.h>
 #include <tbb/global_control.h>
@@ -94,6 +95,14 @@ std::string CommandLine(int argc, char** argv, const std::vector<std::string>& o
     out += arg;
   }
   return out;
+}
+
+void MakeOutputFolder(const std::string& dir, const char* option) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw core::UsageError(std::string(option) + " " + dir + ": cannot make this folder (" +
+                           (ec ? ec.message() : std::string("a file is in the way")) + ")");
 }
 
 nlohmann::ordered_json JsonNumber(double value) {

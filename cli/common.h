@@ -50,6 +50,10 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
 // with its value (e.g. prep's --resume and --stop-after=).
 std::string CommandLine(int argc, char** argv, const std::vector<std::string>& omit = {});
 
+// Creates `dir` (and its parents) for a command's outputs; UsageError naming
+// `option` when it cannot, e.g. because a file is in the way.
+void MakeOutputFolder(const std::string& dir, const char* option);
+
 // A number for JSON, which has no NaN or infinity: those become null.
 nlohmann::ordered_json JsonNumber(double value);
 

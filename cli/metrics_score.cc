@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "cli/common.h"
+#include "core/checksum.h"
 #include "core/error.h"
 #include "formats/npy.h"
 #include "formats/split.h"
@@ -30,17 +31,7 @@ namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 
 
-uint64_t Fnv(uint64_t h, const void* data, size_t n) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
-  return h;
-}
-
 std::string Hex(uint64_t h) { return fmt::format("{:016x}", h); }
-
-void WriteTextFile(const std::string& path, const std::string& text) {
-  formats::WriteFileAtomic(path, reinterpret_cast<const uint8_t*>(text.data()), text.size());
-}
 
 nlohmann::json ReadJsonFile(const std::string& path) {
   std::ifstream in(path);
@@ -97,8 +88,8 @@ Extractor LoadExtractor(const std::string& path) {
   e.clf = classifier::LoadClassifier(path);
   const std::vector<uint8_t> weights = formats::ReadFileBytes(path);
   const std::vector<uint8_t> sidecar = formats::ReadFileBytes(classifier::SidecarPath(path));
-  e.checksum = "fnv1a64:" + Hex(Fnv(Fnv(0xcbf29ce484222325ull, weights.data(), weights.size()),
-                                    sidecar.data(), sidecar.size()));
+  e.checksum = core::FnvText(core::Fnv1a64(
+      core::Fnv1a64(core::kFnvOffset, weights.data(), weights.size()), sidecar.data(), sidecar.size()));
   return e;
 }
 
@@ -179,18 +170,11 @@ void WritePerClassFid(const std::string& path, const ordered_json& current,
 }
 #endif
 
-void MakeFolder(const std::string& dir, const char* option) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    throw core::UsageError(std::string(option) + " " + dir + ": cannot make this folder (" +
-                           (ec ? ec.message() : std::string("a file is in the way")) + ")");
-}
 
 // What an independent recomputation needs (tests/cli/score_reference.py).
 void DumpForAudit(const std::string& dir, const metrics::ScoreSide& real,
                   const metrics::ScoreSide& gen, const metrics::ScoreResult& r) {
-  MakeFolder(dir, "--dump");
+  MakeOutputFolder(dir, "--dump");
   const fs::path d(dir);
   auto ints = [](const std::vector<int>& v) { return std::vector<int64_t>(v.begin(), v.end()); };
   for (const auto* side : {&real, &gen}) {
@@ -435,7 +419,7 @@ int RunScore(const ScoreCommand& c) {
       const std::string dir = c.no_cache ? "" : c.cache.empty() ? DefaultCacheDir() : c.cache;
       if (!dir.empty())
         cache_file = (fs::path(dir) / "real-features" /
-                      (Hex(Fnv(0xcbf29ce484222325ull, key.data(), key.size())) + ".npz"))
+                      (Hex(core::Fnv1a64(core::kFnvOffset, key.data(), key.size())) + ".npz"))
                          .string();
       AttachFeatures(*extractor, *real_set, cache_file, key, &real.side, &cache_hit);
     }
@@ -469,12 +453,12 @@ int RunScore(const ScoreCommand& c) {
                                                      : ordered_json(cache_hit ? "hit" : "miss");
   j["timings"]["total_s"] = std::chrono::duration<double>(Clock::now() - start).count();
 
-  MakeFolder(c.out, "--out");
+  MakeOutputFolder(c.out, "--out");
   const fs::path out(c.out);
-  WriteTextFile((out / "metrics.json").string(), j.dump(2) + "\n");
-  WriteTextFile((out / "metrics.md").string(), metrics::ScoreMarkdown(j));
-  WriteTextFile((out / "metrics.csv").string(), metrics::ScoreCsv(j));
-  WriteTextFile((out / "per_class.csv").string(), metrics::PerClassCsv(j));
+  formats::WriteFileAtomic((out / "metrics.json").string(), j.dump(2) + "\n");
+  formats::WriteFileAtomic((out / "metrics.md").string(), metrics::ScoreMarkdown(j));
+  formats::WriteFileAtomic((out / "metrics.csv").string(), metrics::ScoreCsv(j));
+  formats::WriteFileAtomic((out / "per_class.csv").string(), metrics::PerClassCsv(j));
   if (!c.save_real.empty())
     metrics::WriteSavedReal(c.save_real, real, o, actors, classifier_checksum, result.real_scored,
                             DsagVersion());
@@ -490,7 +474,7 @@ int RunScore(const ScoreCommand& c) {
   if (!c.baseline.empty()) {
     const metrics::GateResult g = metrics::CompareToBaseline(j, baseline, gate, c.baseline);
     const std::string md = metrics::GateMarkdown(g, gate, c.baseline);
-    WriteTextFile((out / "comparison.md").string(), md);
+    formats::WriteFileAtomic((out / "comparison.md").string(), md);
     if (const char* step = std::getenv("GITHUB_STEP_SUMMARY"); step && *step) {
       std::ofstream s(step, std::ios::app);
       s << metrics::ScoreMarkdown(j) << "\n" << md;

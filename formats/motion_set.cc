@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "core/checksum.h"
 #include "core/error.h"
 #include "formats/dataset.h"
 #include "formats/npy.h"
@@ -12,17 +13,8 @@
 namespace dsag::formats {
 namespace {
 
-uint64_t Fnv(uint64_t h, const void* data, size_t n) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
-  return h;
-}
-
-std::string FnvText(uint64_t h) {
-  char buf[32];  // "fnv1a64:" + 16 hex digits + NUL
-  std::snprintf(buf, sizeof(buf), "fnv1a64:%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
+using core::Fnv1a64;
+using core::FnvText;
 
 std::vector<int64_t> IntegerVector(const NpyArray& a, const std::string& source,
                                    const std::string& field, int64_t n) {
@@ -83,7 +75,6 @@ struct MotionSet::Impl {
   std::vector<std::string> class_names;
   std::vector<int> class_source_ids;
   std::vector<int> labels;
-  std::vector<int64_t> shape;
 };
 
 MotionSet::MotionSet() : impl_(std::make_unique<Impl>()) {}
@@ -190,7 +181,6 @@ MotionSet MotionSet::FromArrays(const NpyArray& joints, const NpyArray& labels,
     throw core::InputError(joints_src, "joints",
                            "implausible shape " + ShapeRepr(s) + " (T above 2^20 or P above 16)");
   const int64_t n = s[0];
-  m.shape = s;
   m.max_frames = static_cast<int>(s[1]);
   m.actors = s.size() == 5 ? static_cast<int>(s[2]) : 1;
   m.joints = static_cast<int>(s.size() == 3 ? s[2] / 3 : s[s.size() - 2]);
@@ -322,29 +312,29 @@ core::JointsView MotionSet::Joints(int64_t i, std::vector<float>* buffer) const 
 
 std::string MotionSet::ContentChecksum() const {
   const Impl& m = *impl_;
-  uint64_t h = 0xcbf29ce484222325ull;
+  uint64_t h = core::kFnvOffset;
   if (!m.reader) {
-    h = Fnv(h, "numpy", 5);
+    h = Fnv1a64(h, "numpy", 5);
     const int64_t shape[4] = {static_cast<int64_t>(m.labels.size()), m.max_frames, m.actors,
                               m.joints};  // the layout, not how the file spelled it
-    h = Fnv(h, shape, sizeof(shape));
-    h = Fnv(h, m.labels.data(), m.labels.size() * sizeof(int));
-    h = Fnv(h, m.lengths.data(), m.lengths.size() * sizeof(int));
-    h = Fnv(h, m.values.data(), m.values.size() * sizeof(float));
+    h = Fnv1a64(h, shape, sizeof(shape));
+    h = Fnv1a64(h, m.labels.data(), m.labels.size() * sizeof(int));
+    h = Fnv1a64(h, m.lengths.data(), m.lengths.size() * sizeof(int));
+    h = Fnv1a64(h, m.values.data(), m.values.size() * sizeof(float));
     return FnvText(h);
   }
   const std::string topo = m.skeleton.Id();
-  h = Fnv(h, topo.data(), topo.size());
+  h = Fnv1a64(h, topo.data(), topo.size());
   for (size_t c = 0; c < m.class_names.size(); ++c) {
-    h = Fnv(h, m.class_names[c].data(), m.class_names[c].size());
-    h = Fnv(h, &m.class_source_ids[c], sizeof(int));
+    h = Fnv1a64(h, m.class_names[c].data(), m.class_names[c].size());
+    h = Fnv1a64(h, &m.class_source_ids[c], sizeof(int));
   }
   const auto& meta = m.reader->metadata();
   for (size_t k = 0; k < m.indices.size(); ++k) {
     const auto& s = meta[m.indices[k]];
-    h = Fnv(h, s.name.data(), s.name.size());
-    h = Fnv(h, &m.labels[k], sizeof(int));
-    h = Fnv(h, &s.num_frames, sizeof(int));
+    h = Fnv1a64(h, s.name.data(), s.name.size());
+    h = Fnv1a64(h, &m.labels[k], sizeof(int));
+    h = Fnv1a64(h, &s.num_frames, sizeof(int));
   }
   return FnvText(h);
 }

@@ -118,5 +118,8 @@ NpyArray ReadNpzMember(const std::string& path, const std::string& key);
 std::vector<uint8_t> ReadFileBytes(const std::string& path);
 // Writes bytes to `path` atomically: a temp file in the same folder, then rename.
 void WriteFileAtomic(const std::string& path, const uint8_t* bytes, size_t size);
+inline void WriteFileAtomic(const std::string& path, const std::string& text) {
+  WriteFileAtomic(path, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+}
 
 }  // namespace dsag::formats

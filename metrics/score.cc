@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 
+#include "core/checksum.h"
 #include "core/error.h"
 #include "core/resample.h"
 #include "metrics/diversity.h"
@@ -27,12 +28,6 @@ uint64_t SplitMix64(uint64_t x) {
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
   return x ^ (x >> 31);
-}
-
-uint64_t Fnv(uint64_t h, const void* data, size_t n) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001b3ull;
-  return h;
 }
 
 // Rows `rows` of a side's joints as float64 (N, T*D).
@@ -174,8 +169,8 @@ ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
                              fmt::format("sequence {} has {} joints, expected {}", set.name(i),
                                          v.joints, J));
     const int shape[3] = {v.frames, v.actors, v.joints};
-    raw[i] = Fnv(Fnv(0xcbf29ce484222325ull, shape, sizeof(shape)), v.data,
-                 sizeof(float) * static_cast<size_t>(v.frames) * v.actors * v.joints * 3);
+    raw[i] = core::Fnv1a64(core::Fnv1a64(core::kFnvOffset, shape, sizeof(shape)), v.data,
+                           sizeof(float) * static_cast<size_t>(v.frames) * v.actors * v.joints * 3);
     if (v.actors < 1 || v.frames < 1)
       throw core::InputError(set.Describe(), "joints",
                              "sequence " + set.name(i) + " has no frames or no actor");
@@ -197,15 +192,9 @@ ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
         std::copy_n(out.begin() + t * per_actor, per_actor, dst + t * side.dim + p * per_actor);
     }
   });
-  uint64_t h = 0xcbf29ce484222325ull;
-  const int64_t shape[3] = {side.n, side.frames, side.dim};
-  h = Fnv(h, shape, sizeof(shape));
-  h = Fnv(h, side.classes.data(), side.classes.size() * sizeof(int));
-  h = Fnv(h, side.joints.data(), side.joints.size() * sizeof(float));
-  side.joints_checksum = fmt::format("fnv1a64:{:016x}", h);
-  uint64_t r = 0xcbf29ce484222325ull;
-  for (uint64_t x : raw) r = Fnv(r, &x, sizeof(x));
-  side.raw_checksum = fmt::format("fnv1a64:{:016x}", r);
+  uint64_t r = core::kFnvOffset;
+  for (uint64_t x : raw) r = core::Fnv1a64(r, &x, sizeof(x));
+  side.raw_checksum = core::FnvText(r);
   return side;
 }
 

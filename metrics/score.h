@@ -66,7 +66,6 @@ struct ScoreSide {
   int num_logits = 0;
   std::vector<float> logits;  // n × num_logits
   std::vector<int> target;    // n, the classifier's output class of the label
-  std::string joints_checksum;  // of `joints` and `classes`
   std::string raw_checksum;     // of every sequence's joints as read (before T and P)
 };
 

@@ -27,6 +27,20 @@ int RunPython(const std::string& args, std::string* out) {
   return RunShell(std::string(DSAG_PYTHON) + " " + args, out);
 }
 
+// tests/cli/score_reference.py's verdict on a run scored with --dump.
+nlohmann::json ReferenceCheck(const std::string& dump, const std::string& out) {
+  std::string py;
+  const int rc = RunPython(
+      SourcePath("tests/cli/score_reference.py") + " " + dump + " " + out + "/metrics.json", &py);
+  EXPECT_EQ(rc, 0) << py;
+  try {
+    return nlohmann::json::parse(py);
+  } catch (const nlohmann::json::exception&) {
+    ADD_FAILURE() << "not JSON: " << py;
+    return {{"ok", false}};
+  }
+}
+
 // A generated set: the test split's joints cut or padded to 32 frames, with
 // noise of `sigma` metres, times `scale`, as an .npz.
 void WriteGenerated(const std::string& data, const std::string& path, double sigma, double scale = 1.0,
@@ -101,14 +115,8 @@ TEST_F(ScoreCommandsTest, AgreesWithNumpyScipyOnTheSameFeaturesAndDraws) {
   const std::string out = dir_->File("ref"), dump = dir_->File("ref-dump");
   const CommandResult r = Score(out, {"--dump", dump, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  std::string py;
-  ASSERT_EQ(RunPython(SourcePath("tests/cli/score_reference.py") + " " + dump + " " + out +
-                          "/metrics.json",
-                      &py),
-            0)
-      << py;
-  const nlohmann::json check = nlohmann::json::parse(py);
-  EXPECT_TRUE(check["ok"].get<bool>()) << py;
+  const nlohmann::json check = ReferenceCheck(dump, out);
+  EXPECT_TRUE(check["ok"].get<bool>()) << check.dump();
   EXPECT_EQ(check["replications"], 4);
   EXPECT_LT(check["worst_relative"].get<double>(), 1e-6);
 
@@ -151,15 +159,9 @@ TEST_F(ScoreCommandsTest, PerClassFidAgreesWhereClassesOutnumberTheFeatureDimens
                                    "--repeats", "3", "--per-class", "70", "--no-cache", "--dump",
                                    dump});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  std::string py;
-  ASSERT_EQ(RunPython(SourcePath("tests/cli/score_reference.py") + " " + dump + " " + out +
-                          "/metrics.json",
-                      &py),
-            0)
-      << py;
-  const nlohmann::json check = nlohmann::json::parse(py);
-  EXPECT_TRUE(check["ok"].get<bool>()) << py;
-  EXPECT_EQ(check["classes_fid_checked"], 3) << py;
+  const nlohmann::json check = ReferenceCheck(dump, out);
+  EXPECT_TRUE(check["ok"].get<bool>()) << check.dump();
+  EXPECT_EQ(check["classes_fid_checked"], 3) << check.dump();
   const nlohmann::json m = ReadJson(out + "/metrics.json");
   EXPECT_EQ(m["inputs"]["class_table_from"].get<std::string>().find("the classifier"), 0u);
   EXPECT_EQ(m["inputs"]["class_names"][1], "bend right knee");
