@@ -137,6 +137,7 @@ int RunMetrics(int argc, char** argv) {
     if (score_app->parsed()) {
       score.tolerance = ParseTolerance(tolerance);
       score.json = json;
+      score.quiet = common.quiet;
       score.command_line = CommandLine(argc, argv);
       return RunScore(score);
     }

@@ -467,9 +467,10 @@ int RunScore(const ScoreCommand& c) {
     WritePerClassFid((out / "per_class_fid.png").string(), j,
                      c.baseline.empty() ? nullptr : &baseline);
 #endif
-  std::cerr << "dsag metrics score: " << generated.Describe() << " against " << real.describe
-            << "\n"
-            << metrics::ScoreText(j);
+  if (!c.quiet)
+    std::cerr << "dsag metrics score: " << generated.Describe() << " against " << real.describe
+              << "\n"
+              << metrics::ScoreText(j);
   int exit_code = kExitOk;
   if (!c.baseline.empty()) {
     const metrics::GateResult g = metrics::CompareToBaseline(j, baseline, gate, c.baseline);
@@ -479,8 +480,9 @@ int RunScore(const ScoreCommand& c) {
       std::ofstream s(step, std::ios::app);
       s << metrics::ScoreMarkdown(j) << "\n" << md;
     }
-    std::cerr << (g.regressed ? "regression against " : "no regression against ") << c.baseline
-              << " (comparison.md)\n";
+    if (!c.quiet || g.regressed)
+      std::cerr << (g.regressed ? "regression against " : "no regression against ")
+                << c.baseline << " (comparison.md)\n";
     if (g.regressed) exit_code = kExitRegression;
   }
   if (c.json) {

@@ -28,6 +28,7 @@ struct ScoreCommand {
   std::string cache;  // "" : the user's cache folder
   bool no_cache = false;
   bool json = false;
+  bool quiet = false;  // -q: no summary on stderr (warnings and errors only)
   std::string save_real;  // .npz of what a later score needs of the real side
   std::string dump;  // folder for the prepared arrays, features and draws (audits)
   std::string command_line;

@@ -213,6 +213,11 @@ TEST_F(ScoreCommandsTest, BaselineGateExitsThreeOnlyOnARegression) {
   ASSERT_EQ(Score(base).exit_code, 0);
   const CommandResult same = Score(dir_->File("g1"), {"--baseline", base + "/metrics.json"});
   EXPECT_EQ(same.exit_code, 0) << same.err;
+  EXPECT_NE(same.err.find("no regression against"), std::string::npos) << same.err;
+  // -q: warnings and errors only, the summary too is left out.
+  const CommandResult quiet = Score(dir_->File("g1q"), {"--baseline", base + "/metrics.json", "-q"});
+  EXPECT_EQ(quiet.exit_code, 0);
+  EXPECT_EQ(quiet.err, "");
   EXPECT_NE(Slurp(dir_->File("g1/comparison.md")).find("no regression"), std::string::npos);
 
   nlohmann::json better = ReadJson(base + "/metrics.json");
