@@ -36,3 +36,10 @@ endif()
 add_executable(score_bench score_bench.cc)
 target_link_libraries(score_bench PRIVATE dsag_compile_options dsag_metrics TBB::tbb
                       nlohmann_json::nlohmann_json)
+
+# DSAG generator training / sampling throughput (model/);
+# bench/dsag_train_vs_pytorch.sh runs it beside PyTorch eager.
+if(DSAG_WITH_TORCH)
+  add_executable(dsag_train_bench dsag_train_bench.cc)
+  target_link_libraries(dsag_train_bench PRIVATE dsag_compile_options dsag_model dsag_model_base)
+endif()

@@ -75,6 +75,11 @@ void ProgressBar::IncrementExtra(int64_t n) {
 
 void ProgressBar::SetTotal(int64_t total) { total_ = std::max<int64_t>(total, 0); }
 
+void ProgressBar::SetNote(std::string note) {
+  std::lock_guard<std::mutex> lock(note_mutex_);
+  note_ = std::move(note);
+}
+
 std::string ProgressBar::Render() const {
   const int64_t n = count_.load();
   const int64_t total = total_.load();
@@ -93,6 +98,8 @@ std::string ProgressBar::Render() const {
   }
   if (!options_.extra_name.empty())
     line += fmt::format(" {} {}", options_.extra_name, extra_.load());
+  std::lock_guard<std::mutex> lock(note_mutex_);
+  if (!note_.empty()) line += " " + note_;
   return line;
 }
 

@@ -58,6 +58,8 @@ class ProgressBar {
   // Sets the expected item count once it is known (it starts as
   // options.total); >= 0, 0 for unknown.
   void SetTotal(int64_t total);
+  // Text shown after the counts (e.g. the latest loss terms); thread-safe.
+  void SetNote(std::string note);
   // Draws or logs the final state once and ends the bar's line; later calls
   // do nothing.
   void Finish();
@@ -84,6 +86,8 @@ class ProgressBar {
   std::atomic<bool> finished_{false};
   std::mutex draw_mutex_;
   size_t last_width_ = 0;  // Guarded by draw_mutex_.
+  mutable std::mutex note_mutex_;
+  std::string note_;  // Guarded by note_mutex_.
 };
 
 }  // namespace dsag::core

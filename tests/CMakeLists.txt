@@ -17,6 +17,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/metrics/CMakeLists.txt)
 endif()
 if(DSAG_WITH_TORCH)
   add_subdirectory(classifier)
+  add_subdirectory(model)
 endif()
 
 # The docs' examples run as tests: every ```sh and ```python block of a page,

@@ -1,0 +1,487 @@
+#include "model/dsag_train.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <random>
+
+#include "classifier/checkpoint.h"
+#include "core/error.h"
+#include "core/kinematics.h"
+#include "core/logging.h"
+#include "core/resample.h"
+#include "core/version.h"
+#include "formats/config.h"
+#include "formats/npy.h"
+#include "formats/torch_state_dict.h"
+#include "model/dsag_data.h"
+
+namespace dsag::model {
+namespace {
+
+namespace fs = std::filesystem;
+
+torch::Tensor FloatTensor(const float* data, std::vector<int64_t> shape) {
+  return torch::from_blob(const_cast<float*>(data), shape, torch::kFloat32).clone();
+}
+
+// Gathers rows `items` of a sample-major array with `row` floats per sample.
+torch::Tensor Gather(const std::vector<float>& a, size_t row, const std::vector<int64_t>& items,
+                     std::vector<int64_t> shape) {
+  torch::Tensor t = torch::empty(shape, torch::kFloat32);
+  float* out = t.data_ptr<float>();
+  for (size_t k = 0; k < items.size(); ++k)
+    std::memcpy(out + k * row, a.data() + items[k] * row, row * sizeof(float));
+  return t;
+}
+
+struct Batch {
+  DsagInput in;
+  DsagTarget target;
+};
+
+Batch MakeBatch(const DsagData& d, const std::vector<int64_t>& items, int classes,
+                const std::vector<int>& parents) {
+  const int64_t B = static_cast<int64_t>(items.size()), T = d.frames, P = d.actors, J = d.joints;
+  const int64_t Jb = static_cast<int64_t>(d.layout.body.size()), Jh = static_cast<int64_t>(d.layout.hand.size());
+  Batch b;
+  b.in.body = Gather(d.body, T * P * Jb * 6, items, {B, T, P * Jb * 6});
+  if (Jh > 0) b.in.hand = Gather(d.hand, T * P * Jh * 6, items, {B, T, P * Jh * 6});
+  b.in.root = Gather(d.root, T * 3 * P, items, {B, T, 3 * P});
+  b.in.wrist = Gather(d.wrist, T * P * 6, items, {B, T, P * 6});
+  b.in.duration = Gather(d.duration, T, items, {B, T, 1});
+  b.in.viewpoint = Gather(d.viewpoint, 6, items, {B, 6});
+  b.in.label = torch::zeros({B, classes});
+  b.target.mask = torch::zeros({B, T});
+  b.target.leg = torch::zeros({B});
+  for (int64_t k = 0; k < B; ++k) {
+    b.in.label[k][d.label[items[k]]] = 1.0f;
+    b.target.mask[k].narrow(0, 0, d.length[items[k]]).fill_(1.0f);
+    b.target.leg[k] = static_cast<float>(d.leg[items[k]]);
+  }
+  b.target.offsets = Gather(d.offsets, P * J * 3, items, {B, P, J, 3});
+  torch::NoGradGuard no_grad;
+  const torch::Tensor full = StreamsToSkeleton(b.in.body.reshape({B, T, P, Jb, 6}),
+                                               Jh > 0 ? b.in.hand.reshape({B, T, P, Jh, 6}) : torch::Tensor(),
+                                               d.layout.body, d.layout.hand);
+  b.target.joints = JointsFromRotations(full, b.target.offsets, parents);
+  return b;
+}
+
+std::string WithoutKey(const std::string& yaml, const std::string& key) {
+  std::string out;
+  size_t p = 0;
+  while (p < yaml.size()) {
+    size_t q = yaml.find('\n', p);
+    if (q == std::string::npos) q = yaml.size();
+    const std::string line = yaml.substr(p, q - p);
+    if (line.rfind(key + ":", 0) != 0) out += line + "\n";
+    p = q + 1;
+  }
+  return out;
+}
+
+nlohmann::ordered_json LogJson(const std::vector<EpochRow>& log) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (const auto& e : log) {
+    nlohmann::ordered_json terms = nlohmann::ordered_json::object();
+    for (const auto& [k, v] : e.terms) terms[k] = v;
+    a.push_back({{"epoch", e.epoch}, {"lr", e.lr}, {"loss", e.loss}, {"terms", terms},
+                 {"seconds", e.seconds}, {"samples_per_second", e.samples_per_second}});
+  }
+  return a;
+}
+
+std::vector<EpochRow> LogFromJson(const nlohmann::json& a) {
+  std::vector<EpochRow> log;
+  for (const auto& r : a) {
+    EpochRow e;
+    e.epoch = r.at("epoch").get<int>();
+    e.lr = r.at("lr").get<double>();
+    e.loss = r.at("loss").get<double>();
+    for (const auto& [k, v] : r.at("terms").items()) e.terms.emplace_back(k, v.get<double>());
+    e.seconds = r.at("seconds").get<double>();
+    e.samples_per_second = r.at("samples_per_second").get<double>();
+    log.push_back(e);
+  }
+  return log;
+}
+
+void WriteTrainCsv(const std::string& path, const std::vector<EpochRow>& log) {
+  std::string text = "epoch,lr,loss";
+  if (!log.empty())
+    for (const auto& [k, v] : log[0].terms) text += "," + k;
+  text += ",seconds,samples_per_second\n";
+  for (const auto& e : log) {
+    text += fmt::format("{},{:.6g},{:.6f}", e.epoch, e.lr, e.loss);
+    for (const auto& [k, v] : e.terms) text += fmt::format(",{:.6f}", v);
+    text += fmt::format(",{:.3f},{:.3f}\n", e.seconds, e.samples_per_second);
+  }
+  formats::WriteFileAtomic(path, text);
+}
+
+DsagConfig ConfigFromYaml(const std::string& yaml, const std::string& source) {
+  DsagConfig c;
+  formats::ConfigBinder binder;
+  c.Bind(&binder);
+  binder.LoadString(yaml, source);
+  if (const std::string why = c.Check(); !why.empty()) throw core::InputError(source, "config", why);
+  return c;
+}
+
+}  // namespace
+
+DsagShape ShapeOf(const GeneratorInfo& info) {
+  const StreamLayout l = LayoutFor(info.skeleton, info.config);
+  return ShapeFor(info.config, static_cast<int>(l.body.size()), static_cast<int>(l.hand.size()),
+                  static_cast<int>(info.class_names.size()));
+}
+
+DsagNet MakeGenerator(const GeneratorInfo& info) { return DsagNet(info.config, ShapeOf(info)); }
+
+nlohmann::ordered_json ToJson(const GeneratorInfo& info) {
+  nlohmann::ordered_json j;
+  j["format"] = "dsag-generator";
+  j["format_version"] = 1;
+  j["config"] = info.config_yaml;
+  j["topology"] = info.skeleton.Id();
+  j["parents"] = info.skeleton.parents;
+  nlohmann::ordered_json classes = nlohmann::ordered_json::array();
+  for (size_t c = 0; c < info.class_names.size(); ++c)
+    classes.push_back({{"index", c},
+                       {"name", info.class_names[c]},
+                       {"source_id", info.class_source_ids[c]},
+                       {"actors", info.class_actors[c]}});
+  j["classes"] = classes;
+  j["fps"] = info.fps;
+  j["rest_offsets"] = info.rest_offsets;
+  j["viewpoints"] = info.viewpoints;
+  j["viewpoint_labels"] = info.viewpoint_labels;
+  j["training"] = info.training;
+  j["results"] = info.results;
+  j["dataset_checksum"] = info.dataset_checksum;
+  j["dsag_version"] = info.dsag_version;
+  return j;
+}
+
+GeneratorInfo GeneratorInfoFromJson(const nlohmann::json& j, const std::string& source) {
+  const auto field = [&](const char* key) -> const nlohmann::json& {
+    if (!j.is_object() || !j.contains(key))
+      throw core::InputError(source, key, "missing: the sidecar of a generator must name it");
+    return j.at(key);
+  };
+  try {
+    if (field("format").get<std::string>() != "dsag-generator")
+      throw core::InputError(source, "format", "expected \"dsag-generator\"");
+    GeneratorInfo info;
+    info.config_yaml = field("config").get<std::string>();
+    info.config = ConfigFromYaml(info.config_yaml, source + " (config)");
+    info.skeleton = core::SkeletonFromId(field("topology").get<std::string>());
+    if (field("parents").get<std::vector<int>>() != info.skeleton.parents)
+      throw core::InputError(source, "parents", "do not match the " + info.skeleton.Id() + " skeleton");
+    for (const auto& c : field("classes")) {
+      info.class_names.push_back(c.at("name").get<std::string>());
+      info.class_source_ids.push_back(c.at("source_id").get<int>());
+      info.class_actors.push_back(c.at("actors").get<int>());
+      if (info.class_actors.back() < 1 || info.class_actors.back() > info.config.actors)
+        throw core::InputError(source, "classes.actors", "must be in 1..config actors");
+    }
+    if (info.class_names.size() < 1) throw core::InputError(source, "classes", "empty");
+    info.fps = field("fps").get<double>();
+    if (!(info.fps > 0 && info.fps < 10000)) throw core::InputError(source, "fps", "must be in (0, 10000)");
+    info.rest_offsets = field("rest_offsets").get<std::vector<float>>();
+    const size_t want = static_cast<size_t>(info.config.actors) * info.skeleton.num_joints() * 3;
+    if (info.rest_offsets.size() != want)
+      throw core::InputError(source, "rest_offsets", "expected " + std::to_string(want) + " values");
+    info.viewpoints = field("viewpoints").get<std::vector<float>>();
+    info.viewpoint_labels = field("viewpoint_labels").get<std::vector<int>>();
+    if (info.viewpoints.size() != info.viewpoint_labels.size() * 6)
+      throw core::InputError(source, "viewpoints", "expected 6 values per viewpoint label");
+    for (int l : info.viewpoint_labels)
+      if (l < 0 || l >= static_cast<int>(info.class_names.size()))
+        throw core::InputError(source, "viewpoint_labels", "a label outside the class table");
+    for (float v : info.rest_offsets)
+      if (!std::isfinite(v)) throw core::InputError(source, "rest_offsets", "holds a NaN or infinity");
+    for (float v : info.viewpoints)
+      if (!std::isfinite(v)) throw core::InputError(source, "viewpoints", "holds a NaN or infinity");
+    if (j.contains("training")) info.training = j.at("training");
+    if (j.contains("results")) info.results = j.at("results");
+    if (j.contains("dataset_checksum")) info.dataset_checksum = j.at("dataset_checksum").get<std::string>();
+    if (j.contains("dsag_version")) info.dsag_version = j.at("dsag_version").get<std::string>();
+    return info;
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError(source, "", std::string("not a generator sidecar: ") + e.what());
+  } catch (const core::UsageError& e) {
+    throw core::InputError(source, "topology", e.what());
+  }
+}
+
+void SaveGenerator(const std::string& path, DsagNetImpl& net, const GeneratorInfo& info) {
+  const std::vector<uint8_t> bytes = formats::SerializeTorchStateDict(classifier::ExportState(net));
+  formats::WriteFileAtomic(path, bytes.data(), bytes.size());
+  formats::WriteFileAtomic(classifier::SidecarPath(path), ToJson(info).dump(2) + "\n");
+}
+
+LoadedGenerator LoadGenerator(const std::string& path) {
+  const std::string sidecar = classifier::SidecarPath(path);
+  std::ifstream in(sidecar);
+  if (!in)
+    throw core::InputError(sidecar, "",
+                           "cannot open the sidecar of " + path +
+                               " (a generator checkpoint is its weights and this JSON file beside them)");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError(sidecar, "", std::string("not JSON: ") + e.what());
+  }
+  LoadedGenerator g;
+  g.info = GeneratorInfoFromJson(j, sidecar);
+  g.net = MakeGenerator(g.info);
+  classifier::ImportState(*g.net, formats::ReadTorchStateDict(path), path);
+  g.net->eval();
+  return g;
+}
+
+TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const EpochRow&)>& on_epoch) {
+  const DsagConfig& c = r.config;
+  if (const std::string why = c.Check(); !why.empty()) throw core::UsageError("generator config: " + why);
+  if (!core::IsTopologicallyOrdered(r.skeleton))
+    throw core::InputError(r.data_path, "/skeleton",
+                           "topology " + r.skeleton.Id() + " is not in parent-first order; the generator's FK needs it");
+  if (r.sequences.size() < 2)
+    throw core::InputError(r.data_path, "/sequences",
+                           "the training part holds " + std::to_string(r.sequences.size()) +
+                               " sequence(s); the generator needs at least 2");
+  const DsagData data = MakeDsagData(r.sequences, r.skeleton, r.class_source_ids, c, r.data_path);
+  const int C = static_cast<int>(r.class_names.size());
+  const int P = c.actors, J = r.skeleton.num_joints();
+
+  GeneratorInfo info;
+  info.config = c;
+  info.config_yaml = r.config_yaml;
+  info.skeleton = r.skeleton;
+  info.class_names = r.class_names;
+  info.class_source_ids = r.class_source_ids;
+  info.class_actors.assign(C, 1);
+  info.fps = r.fps;
+  info.rest_offsets.assign(static_cast<size_t>(P) * J * 3, 0.f);
+  std::vector<std::vector<int64_t>> by_class(C);
+  for (int64_t i = 0; i < data.n; ++i) {
+    by_class[data.label[i]].push_back(i);
+    info.class_actors[data.label[i]] =
+        std::max(info.class_actors[data.label[i]], std::min(P, data.num_actors[i]));
+    for (size_t k = 0; k < info.rest_offsets.size(); ++k)
+      info.rest_offsets[k] += data.offsets[i * info.rest_offsets.size() + k] / static_cast<float>(data.n);
+  }
+  // Up to 64 training viewpoints per class, evenly spread over its sequences.
+  for (int cl = 0; cl < C; ++cl) {
+    const auto& v = by_class[cl];
+    const size_t take = std::min<size_t>(64, v.size());
+    for (size_t k = 0; k < take; ++k) {
+      const int64_t i = v[k * v.size() / take];
+      info.viewpoints.insert(info.viewpoints.end(), data.viewpoint.begin() + i * 6,
+                             data.viewpoint.begin() + i * 6 + 6);
+      info.viewpoint_labels.push_back(cl);
+    }
+  }
+  info.dataset_checksum = r.dataset_checksum;
+  info.dsag_version = core::Version();
+  info.training = {{"data", r.data_path}, {"split", r.split}, {"samples", data.n}};
+
+  torch::manual_seed(static_cast<uint64_t>(c.seed));
+  DsagNet net = MakeGenerator(info);
+  if (!r.init_from.empty())
+    classifier::ImportState(*net, formats::ReadTorchStateDict(r.init_from), r.init_from);
+  torch::optim::Adam optimizer(net->parameters(),
+                               torch::optim::AdamOptions(c.learning_rate).weight_decay(c.weight_decay));
+  const fs::path dir(r.out_dir);
+  const std::string last = (dir / "last.pt").string(), optim = (dir / "last.optim.pt").string();
+  TrainResult result;
+  result.samples = data.n;
+  result.parameters = net->NumParameters();
+  int start = 0;
+  if (r.resume) {
+    if (!fs::exists(last) || !fs::exists(optim))
+      throw core::InputError(last, "", "--resume: no checkpoint of an earlier run in " + r.out_dir);
+    LoadedGenerator prev = LoadGenerator(last);
+    if (prev.info.dataset_checksum != info.dataset_checksum ||
+        WithoutKey(prev.info.config_yaml, "epochs") != WithoutKey(info.config_yaml, "epochs"))
+      throw core::InputError(classifier::SidecarPath(last), "training",
+                             "--resume: the checkpoint was trained on other data or another config");
+    classifier::ImportState(*net, classifier::ExportState(*prev.net), last);
+    torch::load(optimizer, optim);
+    result.log = LogFromJson(prev.info.results.at("log"));
+    start = static_cast<int>(result.log.size());
+    if (start > c.epochs)
+      throw core::UsageError("--resume: the checkpoint has " + std::to_string(start) +
+                             " epochs, more than epochs " + std::to_string(c.epochs));
+    spdlog::info("resuming after epoch {}", start);
+  }
+  const auto save = [&] {
+    info.results = {{"epochs_done", static_cast<int>(result.log.size())}, {"log", LogJson(result.log)}};
+    net->eval();
+    SaveGenerator(last, *net, info);
+    const std::string tmp = optim + ".tmp";
+    torch::save(optimizer, tmp);
+    fs::rename(tmp, optim);
+    WriteTrainCsv((dir / "train.csv").string(), result.log);
+  };
+  if (c.epochs == 0 || start == c.epochs) {
+    save();
+    return result;
+  }
+
+  const int64_t B = c.batch_size;
+  const int64_t batches = (data.n + B - 1) / B;
+  core::ProgressBarOptions bar_options;
+  bar_options.label = "train";
+  bar_options.total = batches * (c.epochs - start);
+  core::ProgressBar bar(bar_options);
+  for (int epoch = start; epoch < c.epochs; ++epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::manual_seed(static_cast<uint64_t>(c.seed) * 1000003ull + epoch + 1);
+    const double lr = LearningRateAt(c, epoch);
+    for (auto& group : optimizer.param_groups())
+      static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+    std::vector<int64_t> order(data.n);
+    std::iota(order.begin(), order.end(), 0);
+    std::mt19937_64 rng(static_cast<uint64_t>(c.seed) * 0x9E3779B97F4A7C15ull + epoch);
+    std::shuffle(order.begin(), order.end(), rng);
+    net->train();
+    std::vector<std::pair<std::string, double>> sums;
+    double loss_sum = 0;
+    int64_t seen = 0;
+    for (int64_t k = 0; k < batches; ++k) {
+      const int64_t lo = k * B, hi = std::min<int64_t>(data.n, lo + B);
+      if (hi - lo < 2) break;  // batch norm needs two samples
+      const std::vector<int64_t> items(order.begin() + lo, order.begin() + hi);
+      const Batch batch = MakeBatch(data, items, C, r.skeleton.parents);
+      optimizer.zero_grad();
+      const DsagOutput out = net->Forward(batch.in);
+      const DsagLoss loss = ComputeLoss(c, batch.in, out, batch.target, r.skeleton.parents,
+                                        data.layout.body, data.layout.hand, data.layout.legs);
+      loss.total.backward();
+      optimizer.step();
+      const double n = static_cast<double>(items.size());
+      const double total = loss.total.item<double>();
+      if (!std::isfinite(total))
+        throw core::InputError(r.data_path, "training",
+                               fmt::format("the loss became {} at epoch {} (lower learning_rate?)", total, epoch + 1));
+      loss_sum += total * n;
+      if (sums.empty())
+        for (const auto& [name, t] : loss.terms) sums.emplace_back(name, 0.0);
+      std::string note = fmt::format("loss {:.4f}", total);
+      for (size_t q = 0; q < loss.terms.size(); ++q) {
+        const double v = loss.terms[q].second.item<double>();
+        sums[q].second += v * n;
+        note += fmt::format(" {} {:.4f}", loss.terms[q].first, v);
+      }
+      seen += static_cast<int64_t>(items.size());
+      bar.SetNote(note);
+      bar.Increment();
+    }
+    EpochRow e;
+    e.epoch = epoch + 1;
+    e.lr = lr;
+    e.loss = loss_sum / static_cast<double>(seen);
+    for (auto& [name, v] : sums) e.terms.emplace_back(name, v / static_cast<double>(seen));
+    e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    e.samples_per_second = static_cast<double>(seen) / e.seconds;
+    result.log.push_back(e);
+    save();
+    spdlog::debug("epoch {}/{}: lr {:.4g} loss {:.4f} ({:.1f} samples/s)", e.epoch, c.epochs, e.lr,
+                  e.loss, e.samples_per_second);
+    if (on_epoch) on_epoch(e);
+  }
+  bar.Finish();
+  return result;
+}
+
+std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateRequest& r) {
+  const GeneratorInfo& info = g.info;
+  const DsagConfig& c = info.config;
+  const StreamLayout layout = LayoutFor(info.skeleton, c);
+  const int C = static_cast<int>(info.class_names.size()), T = c.frames, P = c.actors;
+  const int J = info.skeleton.num_joints();
+  std::vector<std::vector<int>> views(C);
+  for (size_t k = 0; k < info.viewpoint_labels.size(); ++k) views[info.viewpoint_labels[k]].push_back(static_cast<int>(k));
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(r.seed);
+  std::mt19937_64 rng(r.seed ^ 0x6A09E667F3BCC909ull);
+  DsagNet net = g.net;  // the holder's shared module, non-const
+  net->eval();
+  std::vector<core::Sequence> out;
+  out.reserve(r.labels.size());
+  const core::ResampleOptions up = core::ResampleOptions::DsagUpsampling();
+  for (size_t lo = 0; lo < r.labels.size(); lo += r.batch_size) {
+    const size_t hi = std::min(r.labels.size(), lo + static_cast<size_t>(r.batch_size));
+    const int64_t B = static_cast<int64_t>(hi - lo);
+    std::vector<int64_t> labels(r.labels.begin() + lo, r.labels.begin() + hi);
+    for (int64_t l : labels)
+      if (l < 0 || l >= C) throw core::UsageError("a label outside the generator's " + std::to_string(C) + " classes");
+    torch::Tensor y = torch::zeros({B, C});
+    torch::Tensor vp = torch::zeros({B, 6});
+    for (int64_t k = 0; k < B; ++k) {
+      y[k][labels[k]] = 1.0f;
+      const auto& v = views[labels[k]];
+      if (v.empty()) {
+        const float identity[6] = {1, 0, 0, 1, 0, 0};
+        vp[k] = FloatTensor(identity, {6});
+      } else {
+        const int pick = v[std::uniform_int_distribution<size_t>(0, v.size() - 1)(rng)];
+        vp[k] = FloatTensor(info.viewpoints.data() + 6 * pick, {6});
+      }
+    }
+    const torch::Tensor z = net->SamplePrior(torch::tensor(labels, torch::kInt64));
+    const DsagOutput o = net->Decode(z, y, vp);
+    const torch::Tensor full = StreamsToSkeleton(o.body, o.hand, layout.body, layout.hand).contiguous();
+    const torch::Tensor dur = o.duration.contiguous();
+    const torch::Tensor root = o.root.defined() ? o.root.contiguous() : torch::zeros({B, T, 3 * P});
+    for (int64_t k = 0; k < B; ++k) {
+      const int label = static_cast<int>(labels[k]);
+      const int L = LengthFromCurve(dur[k].data_ptr<float>(), T, c.duration_threshold);
+      core::Sequence q;
+      q.name = fmt::format("gen{:06d}_c{:03d}", lo + k, info.class_source_ids[label] >= 0 ? info.class_source_ids[label] : label);
+      q.label = label;
+      q.num_frames = L;
+      q.fps = info.fps / c.stride;
+      const float* rot = full[k].data_ptr<float>();   // T, P, J, 6
+      const float* rt = root[k].data_ptr<float>();    // T, 3P
+      for (int p = 0; p < info.class_actors[label]; ++p) {
+        core::ActorMotion a;
+        a.rotations_6d.resize(static_cast<size_t>(L) * J * 6);
+        a.root.resize(static_cast<size_t>(L) * 3);
+        for (int t = 0; t < L; ++t) {
+          std::memcpy(a.rotations_6d.data() + static_cast<size_t>(t) * J * 6,
+                      rot + (static_cast<size_t>(t) * P + p) * J * 6, J * 6 * sizeof(float));
+          for (int d = 0; d < 3; ++d)
+            a.root[3 * t + d] = rt[t * 3 * P + d] + (p > 0 ? rt[t * 3 * P + 3 * p + d] : 0.f);
+        }
+        a.rest_offsets.assign(info.rest_offsets.begin() + static_cast<size_t>(p) * J * 3,
+                              info.rest_offsets.begin() + static_cast<size_t>(p + 1) * J * 3);
+        a.joints.resize(static_cast<size_t>(L) * J * 3);
+        a.valid.assign(L, 1);
+        q.actors.push_back(std::move(a));
+      }
+      if (c.stride > 1) q = core::ResampleSequence(q, J, static_cast<int64_t>(L) * c.stride, up);
+      for (auto& a : q.actors) {
+        a.valid.assign(q.num_frames, 1);
+        core::ForwardKinematicsSixd(info.skeleton.parents, q.num_frames, a.rotations_6d.data(),
+                                    a.rest_offsets.data(), a.root.data(), a.joints.data());
+      }
+      q.fps = info.fps;
+      out.push_back(std::move(q));
+    }
+  }
+  return out;
+}
+
+}  // namespace dsag::model

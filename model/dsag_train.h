@@ -1,0 +1,103 @@
+// Training and sampling the DSAG generator, and its checkpoint on disk.
+//
+// A run folder RUN holds last.pt (the network's state_dict in PyTorch's
+// torch.save format, the reference's names: torch.load reads it and the
+// release's Model(...).load_state_dict accepts it), last.json (the sidecar:
+// config, skeleton, classes, rest skeleton and viewpoints for sampling, the
+// training log), last.optim.pt (Adam's state, for --resume), train.csv.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/sequence.h"
+#include "core/skeleton.h"
+#include "model/dsag_config.h"
+#include "model/dsag_net.h"
+
+namespace dsag::model {
+
+struct GeneratorInfo {
+  DsagConfig config;
+  std::string config_yaml;  // the effective config as given (for --resume checks)
+  core::Skeleton skeleton;
+  std::vector<std::string> class_names;
+  std::vector<int> class_source_ids;
+  std::vector<int> class_actors;    // actors of each class's training sequences (1 or 2)
+  std::vector<float> rest_offsets;  // P·J·3: the training sequences' mean rest skeleton per slot
+  std::vector<float> viewpoints;    // k·6: training viewpoints, sampled per class
+  std::vector<int> viewpoint_labels;
+  double fps = 30;                  // the dataset's frame rate (steps are fps / stride)
+  nlohmann::ordered_json training = nlohmann::ordered_json::object();
+  nlohmann::ordered_json results = nlohmann::ordered_json::object();
+  std::string dataset_checksum;
+  std::string dsag_version;
+};
+
+DsagShape ShapeOf(const GeneratorInfo& info);
+nlohmann::ordered_json ToJson(const GeneratorInfo& info);
+GeneratorInfo GeneratorInfoFromJson(const nlohmann::json& j, const std::string& source);
+
+struct LoadedGenerator {
+  GeneratorInfo info;
+  DsagNet net{nullptr};
+};
+// Writes weights and sidecar, each atomically.
+void SaveGenerator(const std::string& path, DsagNetImpl& net, const GeneratorInfo& info);
+// Reads both (InputError naming the file and field for anything unsound);
+// the network is in eval mode.
+LoadedGenerator LoadGenerator(const std::string& path);
+
+// A fresh network from libtorch's generator (seed it first).
+DsagNet MakeGenerator(const GeneratorInfo& info);
+
+struct TrainRequest {
+  std::vector<core::Sequence> sequences;  // the training part, with rotations
+  core::Skeleton skeleton;
+  std::vector<std::string> class_names;
+  std::vector<int> class_source_ids;
+  double fps = 30;
+  std::string data_path, split, dataset_checksum;
+  DsagConfig config;
+  std::string config_yaml;
+  std::string out_dir;
+  bool resume = false;
+  std::string init_from;  // a state_dict to start from (strict names and shapes)
+};
+
+struct EpochRow {
+  int epoch = 0;  // 1-based
+  double lr = 0, loss = 0, seconds = 0, samples_per_second = 0;
+  std::vector<std::pair<std::string, double>> terms;
+};
+
+struct TrainResult {
+  std::vector<EpochRow> log;
+  int64_t samples = 0;
+  int64_t parameters = 0;
+};
+
+// Trains and writes RUN/last.{pt,json,optim.pt} and RUN/train.csv after
+// every epoch. --resume continues from them and ends with the same weights
+// as an uninterrupted run. `on_epoch` runs after each epoch's files.
+TrainResult TrainGenerator(const TrainRequest& request,
+                           const std::function<void(const EpochRow&)>& on_epoch = nullptr);
+
+struct GenerateRequest {
+  std::vector<int> labels;  // one entry per sequence to generate (generator class index)
+  uint64_t seed = 0;
+  int batch_size = 100;
+};
+
+// Samples one sequence per label: a latent code from the prior, a training
+// viewpoint of the class, decoding; the length from the duration curve;
+// bicubic resampling from steps back to the dataset's frame rate
+// (length · stride frames); FK with the stored rest skeleton. The same seed
+// gives the same sequences. Names are "gen<index>_<class source id>".
+std::vector<core::Sequence> Generate(const LoadedGenerator& generator, const GenerateRequest& request);
+
+}  // namespace dsag::model

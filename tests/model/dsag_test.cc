@@ -1,0 +1,412 @@
+// The DSAG generator: shapes and size against the release, parity with the
+// PyTorch restatement (tests/model/dsag_reference.py, Debian's
+// python3-torch) in both directions, the data representation, training
+// (one step, overfitting, ablations, resume) and sampling.
+#include <fmt/format.h>
+#include <malloc.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "classifier/checkpoint.h"
+#include "core/error.h"
+#include "formats/config.h"
+#include "formats/npy.h"
+#include "formats/torch_state_dict.h"
+#include "model/builtin_configs.h"
+#include "model/dsag_config.h"
+#include "model/dsag_data.h"
+#include "model/dsag_net.h"
+#include "model/dsag_train.h"
+#include "tests/cli/tiny_dataset.h"
+#include "tests/support/test_files.h"
+
+namespace dsag::model {
+namespace {
+
+namespace fs = std::filesystem;
+
+// As dsag-torch does (cli/main.cc): keep libtorch's large blocks in the heap.
+[[maybe_unused]] const bool kHeapTuned = [] {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  return true;
+}();
+
+DsagConfig Builtin(const std::string& name, std::string* yaml = nullptr) {
+  DsagConfig c;
+  formats::ConfigBinder b;
+  c.Bind(&b);
+  std::string source;
+  b.LoadString(GeneratorConfigText(name, &source), source);
+  if (yaml) *yaml = b.Dump();
+  return c;
+}
+
+DsagShape ShapeOf(const DsagConfig& c, int classes) {
+  const StreamLayout l = LayoutFor(core::MakeSkeleton(core::Topology::kSmplh52), c);
+  return ShapeFor(c, static_cast<int>(l.body.size()), static_cast<int>(l.hand.size()), classes);
+}
+
+TEST(DsagNet, PaperConfigIsTheReleaseModel) {
+  const DsagConfig c = Builtin("ntu_xpose");
+  DsagNet net(c, ShapeOf(c, 120));
+  // Counted by running skelemoa/dsag's Model(120, 768) with python3-torch.
+  EXPECT_EQ(net->NumParameters(), 3559505);
+  const auto state = classifier::NamedState(*net);
+  ASSERT_EQ(state.size(), 835u);
+  EXPECT_EQ(state[0].first, "z_pre");
+  EXPECT_EQ(state[1].first, "pi");
+  EXPECT_EQ(state[2].first, "encoder1.conv1.weight");
+  EXPECT_EQ(state.back().first, "latent2hidden.bias");
+  EXPECT_EQ(ShapeOf(c, 120).feature(), 768);
+}
+
+DsagInput RandomInput(const DsagShape& s, int64_t B) {
+  DsagInput in;
+  const int T = s.frames, P = s.actors;
+  in.body = torch::randn({B, T, P * s.body_joints * 6});
+  if (s.hand_joints) in.hand = torch::randn({B, T, P * s.hand_joints * 6});
+  in.label = torch::zeros({B, s.classes});
+  for (int64_t k = 0; k < B; ++k) in.label[k][k % s.classes] = 1;
+  in.viewpoint = torch::randn({B, 6});
+  in.root = torch::randn({B, T, 3 * P}) * 0.3;
+  in.duration = torch::rand({B, T, 1});
+  in.wrist = torch::randn({B, T, 6 * P}) * 0.3;
+  return in;
+}
+
+TEST(DsagNet, OutputShapes) {
+  const DsagConfig c = Builtin("tiny");
+  const DsagShape s = ShapeOf(c, 5);
+  torch::manual_seed(0);
+  DsagNet net(c, s);
+  const DsagOutput o = net->Forward(RandomInput(s, 3));
+  EXPECT_EQ(o.body.sizes(), (std::vector<int64_t>{3, 32, 2, 22, 6}));
+  EXPECT_EQ(o.hand.sizes(), (std::vector<int64_t>{3, 32, 2, 30, 6}));
+  EXPECT_EQ(o.root.sizes(), (std::vector<int64_t>{3, 32, 6}));
+  EXPECT_EQ(o.duration.sizes(), (std::vector<int64_t>{3, 32, 1}));
+  EXPECT_EQ(o.kl.dim(), 0);
+  // The paper's duration decoder is monotone.
+  const torch::Tensor d = o.duration.squeeze(-1);
+  EXPECT_TRUE((d.narrow(1, 1, 31) >= d.narrow(1, 0, 31)).all().item<bool>());
+  const torch::Tensor z = net->SamplePrior(torch::tensor({0, 4, 2}, torch::kInt64));
+  EXPECT_EQ(z.sizes(), (std::vector<int64_t>{3, 64}));
+}
+
+bool HaveTorch() {
+  return std::system("'" DSAG_PYTHON "' -c 'import torch, numpy' > /dev/null 2>&1") == 0;
+}
+
+torch::Tensor Npy(const std::string& path) {
+  const formats::NpyArray a = formats::ReadNpy(path);
+  std::vector<float> v = a.ToFloat();
+  return torch::from_blob(v.data(), a.shape, torch::kFloat32).clone();
+}
+
+void ExpectClose(const torch::Tensor& a, const torch::Tensor& b, const std::string& what) {
+  ASSERT_EQ(a.sizes(), b.sizes()) << what;
+  const double scale = std::max(1.0, b.abs().max().item<double>());
+  EXPECT_LE((a - b).abs().max().item<double>() / scale, 1e-4) << what;
+}
+
+// Python makes weights, inputs and outputs; dsag loads the weights, must
+// give the same outputs and loss, and its exported state must load back
+// there unchanged.
+void Parity(const std::string& config_name, int classes) {
+  if (!HaveTorch()) GTEST_SKIP() << DSAG_PYTHON << " has no torch";
+  DsagConfig c = Builtin(config_name);
+  if (c.components == 0) c.components = classes;
+  const DsagShape s = ShapeOf(c, classes);
+  const core::Skeleton sk = core::MakeSkeleton(core::Topology::kSmplh52);
+  testing::TempDir dir;
+  formats::WriteFileAtomic(dir.File("parents.json"), nlohmann::json(sk.parents).dump());
+  const std::string cmd = fmt::format("'{}' '{}' make '{}' {} {} {} {} {} {} {}", DSAG_PYTHON,
+                                      testing::SourcePath("tests/model/dsag_reference.py"), dir.path(),
+                                      s.frames, s.actors, s.body_joints, s.hand_joints, s.latent,
+                                      s.classes, s.components);
+  std::string log;
+  ASSERT_EQ(testing::RunShell(cmd, &log), 0) << log;
+  DsagNet net(c, s);
+  classifier::ImportState(*net, formats::ReadTorchStateDict(dir.File("state.pt")), "state.pt");
+  DsagInput in;
+  in.body = Npy(dir.File("in_body.npy"));
+  in.hand = Npy(dir.File("in_hand.npy"));
+  in.label = Npy(dir.File("in_y.npy"));
+  in.viewpoint = Npy(dir.File("in_rot.npy"));
+  in.root = Npy(dir.File("in_root.npy"));
+  in.duration = Npy(dir.File("in_seq.npy"));
+  in.wrist = Npy(dir.File("in_wrist.npy"));
+  in.noise = Npy(dir.File("in_noise.npy"));
+  net->eval();
+  {
+    torch::NoGradGuard g;
+    const DsagOutput o = net->Forward(in);
+    ExpectClose(o.body, Npy(dir.File("eval_body.npy")), "eval body");
+    ExpectClose(o.hand, Npy(dir.File("eval_hand.npy")), "eval hand");
+    ExpectClose(o.root, Npy(dir.File("eval_root.npy")), "eval root");
+    ExpectClose(o.duration, Npy(dir.File("eval_duration.npy")), "eval duration");
+    ExpectClose(o.mean, Npy(dir.File("eval_mean.npy")), "posterior mean");
+    ExpectClose(o.var, Npy(dir.File("eval_var.npy")), "posterior variance");
+    ExpectClose(o.kl.reshape({1}), Npy(dir.File("eval_kl.npy")).reshape({1}), "eval kl");
+  }
+  net->train();
+  const DsagOutput o = net->Forward(in);
+  ExpectClose(o.body, Npy(dir.File("train_body.npy")), "train body");
+  ExpectClose(o.hand, Npy(dir.File("train_hand.npy")), "train hand");
+  ExpectClose(o.duration, Npy(dir.File("train_duration.npy")), "train duration");
+  DsagTarget t;
+  t.offsets = Npy(dir.File("in_offsets.npy"));
+  t.mask = Npy(dir.File("in_mask.npy"));
+  t.leg = Npy(dir.File("in_leg.npy"));
+  const StreamLayout layout = LayoutFor(sk, c);
+  {
+    torch::NoGradGuard g;
+    t.joints = JointsFromRotations(
+        StreamsToSkeleton(in.body.reshape(o.body.sizes()), in.hand.reshape(o.hand.sizes()), layout.body, layout.hand),
+        t.offsets, sk.parents);
+  }
+  const DsagLoss loss = ComputeLoss(c, in, o, t, sk.parents, layout.body, layout.hand, layout.legs);
+  ExpectClose(loss.total.reshape({1}), Npy(dir.File("train_loss.npy")), "loss");
+  // And back: what dsag writes of the weights it read loads there unchanged.
+  classifier::ImportState(*net, formats::ReadTorchStateDict(dir.File("state.pt")), "state.pt");
+  const auto again = formats::SerializeTorchStateDict(classifier::ExportState(*net));
+  formats::WriteFileAtomic(dir.File("state_cpp.pt"), again.data(), again.size());
+  ASSERT_EQ(testing::RunShell(fmt::format("'{}' '{}' check '{}'", DSAG_PYTHON,
+                                          testing::SourcePath("tests/model/dsag_reference.py"), dir.path()),
+                              &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("ok"), std::string::npos) << log;
+}
+
+TEST(DsagNet, ParityWithPyTorchPaperConfig) { Parity("ntu_xpose", 120); }
+TEST(DsagNet, ParityWithPyTorchTinyConfig) { Parity("tiny", 7); }
+
+TEST(DsagData, Representation) {
+  const core::Dataset d = testing::TinyDataset(2, 24);
+  DsagConfig c = Builtin("tiny");
+  const DsagData x = MakeDsagData(d.sequences, d.skeleton, d.class_source_ids, c, "tiny");
+  ASSERT_EQ(x.n, 6);
+  // 24 frames at stride 2: 12 steps; 25 frames: 13.
+  EXPECT_EQ(x.length[0], 12);
+  EXPECT_EQ(x.length[1], 13);
+  const int T = c.frames, P = 2, Jb = 22;
+  // A one-actor sequence fills slot 2 with actor 1.
+  const float* b = x.body.data();
+  EXPECT_EQ(0, std::memcmp(b, b + Jb * 6, Jb * 6 * sizeof(float)));
+  // Steps past the length repeat the last one.
+  const size_t step = static_cast<size_t>(P) * Jb * 6;
+  EXPECT_EQ(0, std::memcmp(b + 11 * step, b + 20 * step, step * sizeof(float)));
+  // Trajectory: actor 1 starts at the origin; a duplicated actor 2 is at 0.
+  EXPECT_EQ(x.root[0], 0.f);
+  EXPECT_EQ(x.root[3], 0.f);
+  // Duration curve: t / L, 1 from L on and at the last step.
+  EXPECT_FLOAT_EQ(x.duration[6], 6.0f / 12);
+  EXPECT_FLOAT_EQ(x.duration[12], 1.0f);
+  EXPECT_FLOAT_EQ(x.duration[T - 1], 1.0f);
+  EXPECT_EQ(LengthFromCurve(x.duration.data(), T, c.duration_threshold), 12);
+  // Class 3 (two actors): slot 2's trajectory is its root minus actor 1's.
+  const size_t i = 4;
+  EXPECT_EQ(x.num_actors[i], 2);
+  const auto& q = d.sequences[i];
+  for (int k = 0; k < 3; ++k)
+    EXPECT_FLOAT_EQ(x.root[i * T * 3 * P + 3 + k], q.actors[1].root[k] - q.actors[0].root[k]);
+  EXPECT_NE(x.root[i * T * 3 * P + 3], 0.f);
+  EXPECT_EQ(x.layout.legs, (std::vector<int>{1, 2, 4, 5, 7, 8, 10, 11}));
+}
+
+struct Fixture {
+  core::Dataset data = testing::TinyDataset(4, 24);
+  DsagConfig config;
+  DsagShape shape;
+  DsagData x;
+  explicit Fixture(DsagConfig c) : config(std::move(c)) {
+    x = MakeDsagData(data.sequences, data.skeleton, data.class_source_ids, config, "tiny");
+    const StreamLayout& l = x.layout;
+    shape = ShapeFor(config, static_cast<int>(l.body.size()), static_cast<int>(l.hand.size()), 3);
+  }
+};
+
+// A fixed batch of every sequence, with its targets.
+std::pair<DsagInput, DsagTarget> FixedBatch(const Fixture& f) {
+  const DsagData& x = f.x;
+  const int64_t B = x.n, T = x.frames, P = x.actors, J = x.joints;
+  const int64_t Jb = static_cast<int64_t>(x.layout.body.size()), Jh = static_cast<int64_t>(x.layout.hand.size());
+  const auto t = [](const std::vector<float>& v, std::vector<int64_t> shape) {
+    return torch::from_blob(const_cast<float*>(v.data()), shape, torch::kFloat32).clone();
+  };
+  DsagInput in;
+  in.body = t(x.body, {B, T, P * Jb * 6});
+  if (Jh) in.hand = t(x.hand, {B, T, P * Jh * 6});
+  in.root = t(x.root, {B, T, 3 * P});
+  in.wrist = t(x.wrist, {B, T, 6 * P});
+  in.duration = t(x.duration, {B, T, 1});
+  in.viewpoint = t(x.viewpoint, {B, 6});
+  in.label = torch::zeros({B, 3});
+  DsagTarget g;
+  g.mask = torch::zeros({B, T});
+  g.leg = torch::zeros({B});
+  for (int64_t k = 0; k < B; ++k) {
+    in.label[k][x.label[k]] = 1;
+    g.mask[k].narrow(0, 0, x.length[k]).fill_(1);
+  }
+  in.noise = torch::zeros({B, f.shape.latent});
+  g.offsets = t(x.offsets, {B, P, J, 3});
+  torch::NoGradGuard ng;
+  g.joints = JointsFromRotations(
+      StreamsToSkeleton(in.body.reshape({B, T, P, Jb, 6}), Jh ? in.hand.reshape({B, T, P, Jh, 6}) : torch::Tensor(),
+                        x.layout.body, x.layout.hand),
+      g.offsets, f.data.skeleton.parents);
+  return {in, g};
+}
+
+double Step(DsagNet& net, torch::optim::Optimizer& opt, const Fixture& f, const DsagInput& in,
+            const DsagTarget& t, double* joints_3d = nullptr) {
+  opt.zero_grad();
+  const DsagOutput o = net->Forward(in);
+  const DsagLoss l = ComputeLoss(f.config, in, o, t, f.data.skeleton.parents, f.x.layout.body,
+                                 f.x.layout.hand, f.x.layout.legs);
+  l.total.backward();
+  opt.step();
+  if (joints_3d) *joints_3d = l.terms.at(0).second.item<double>();
+  return l.total.item<double>();
+}
+
+TEST(DsagTrain, OneStepLowersTheLossAndTheTinyConfigOverfits) {
+  Fixture f(Builtin("tiny"));
+  torch::manual_seed(1);
+  DsagNet net(f.config, f.shape);
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(3e-3));
+  auto [in, t] = FixedBatch(f);
+  net->train();
+  double first_3d = 0, last_3d = 0;
+  const double first = Step(net, opt, f, in, t, &first_3d);
+  const double second = Step(net, opt, f, in, t);
+  EXPECT_LT(second, first);
+  double last = second;
+  for (int k = 0; k < 80; ++k) last = Step(net, opt, f, in, t, &last_3d);
+  std::printf("loss %.3f -> %.3f, 3d %.4f -> %.4f m\n", first, last, first_3d, last_3d);
+  EXPECT_LT(last, first / 10) << "first " << first << " last " << last;
+  // Not only the KL: the joints themselves are fitted (metres).
+  EXPECT_LT(last_3d, first_3d / 4) << "first " << first_3d << " last " << last_3d;
+}
+
+TEST(DsagTrain, EveryAblationSwitchBuildsAndSteps) {
+  const std::vector<std::string> switches = {
+      "hand_stream=false", "attention=false", "wrist_encoder=false", "trajectory=false",
+      "prior=unimodal",    "loss_3d=false",   "loss_rotation=false",  "loss_trajectory=false",
+      "loss_length=false", "duration=sigmoid", "component_choice=uniform"};
+  for (const std::string& s : switches) {
+    DsagConfig c;
+    formats::ConfigBinder b;
+    c.Bind(&b);
+    std::string source;
+    b.LoadString(GeneratorConfigText("tiny", &source), source);
+    b.Set(s, "test");
+    Fixture f(c);
+    torch::manual_seed(2);
+    DsagNet net(f.config, f.shape);
+    torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+    auto [in, t] = FixedBatch(f);
+    const double loss = Step(net, opt, f, in, t);
+    EXPECT_TRUE(std::isfinite(loss)) << s;
+    net->eval();
+    torch::NoGradGuard g;
+    const torch::Tensor z = net->SamplePrior(torch::tensor({0, 1}, torch::kInt64));
+    const DsagOutput o = net->Decode(z, in.label.narrow(0, 0, 2), in.viewpoint.narrow(0, 0, 2));
+    EXPECT_EQ(o.body.size(0), 2) << s;
+  }
+}
+
+TrainRequest Request(const std::string& out, int epochs) {
+  const core::Dataset d = testing::TinyDataset(4, 24);
+  TrainRequest r;
+  r.sequences = d.sequences;
+  r.skeleton = d.skeleton;
+  r.class_names = d.class_names;
+  r.class_source_ids = d.class_source_ids;
+  r.fps = 30;
+  r.data_path = "tiny";
+  r.dataset_checksum = "tiny";
+  std::string yaml;
+  r.config = Builtin("tiny", &yaml);
+  r.config.epochs = epochs;
+  r.config.batch_size = 4;
+  r.config_yaml = yaml;
+  r.out_dir = out;
+  return r;
+}
+
+TEST(DsagTrain, ResumeEqualsAnUninterruptedRun) {
+  testing::TempDir dir;
+  fs::create_directories(dir.File("a"));
+  fs::create_directories(dir.File("b"));
+  const TrainResult full = TrainGenerator(Request(dir.File("a"), 3));
+  ASSERT_EQ(full.log.size(), 3u);
+  TrainGenerator(Request(dir.File("b"), 1));
+  TrainRequest more = Request(dir.File("b"), 3);
+  more.resume = true;
+  const TrainResult resumed = TrainGenerator(more);
+  ASSERT_EQ(resumed.log.size(), 3u);
+  const auto a = formats::ReadTorchStateDict(dir.File("a/last.pt"));
+  const auto b = formats::ReadTorchStateDict(dir.File("b/last.pt"));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].bytes, b[k].bytes) << a[k].name;
+  EXPECT_DOUBLE_EQ(full.log.back().loss, resumed.log.back().loss);
+  EXPECT_TRUE(fs::exists(dir.File("a/train.csv")));
+  EXPECT_TRUE(fs::exists(dir.File("a/last.optim.pt")));
+}
+
+TEST(DsagGenerate, SameSeedSameSamplesAndLengthsFromTheCurve) {
+  testing::TempDir dir;
+  TrainGenerator(Request(dir.path(), 1));
+  const LoadedGenerator g = LoadGenerator(dir.File("last.pt"));
+  EXPECT_EQ(g.info.class_actors, (std::vector<int>{1, 1, 2}));
+  GenerateRequest req;
+  req.labels = {0, 1, 2, 2};
+  req.seed = 5;
+  const auto a = Generate(g, req);
+  const auto b = Generate(g, req);
+  ASSERT_EQ(a.size(), 4u);
+  for (size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].num_frames, b[k].num_frames);
+    EXPECT_EQ(a[k].actors[0].joints, b[k].actors[0].joints);
+    EXPECT_EQ(a[k].num_frames % g.info.config.stride, 0);
+    EXPECT_GE(a[k].num_frames, g.info.config.stride);
+    EXPECT_LE(a[k].num_frames, g.info.config.frames * g.info.config.stride);
+    EXPECT_EQ(a[k].actors.size(), k < 2 ? 1u : 2u);
+    EXPECT_EQ(a[k].label, req.labels[k]);
+  }
+  req.seed = 6;
+  const auto c = Generate(g, req);
+  EXPECT_NE(a[0].actors[0].joints, c[0].actors[0].joints);
+}
+
+TEST(DsagCheckpoint, RoundTripKeepsTheNetwork) {
+  testing::TempDir dir;
+  TrainGenerator(Request(dir.path(), 0));
+  LoadedGenerator a = LoadGenerator(dir.File("last.pt"));
+  SaveGenerator(dir.File("copy.pt"), *a.net, a.info);
+  LoadedGenerator b = LoadGenerator(dir.File("copy.pt"));
+  EXPECT_EQ(ToJson(a.info).dump(), ToJson(b.info).dump());
+  torch::NoGradGuard g;
+  const torch::Tensor z = torch::randn({2, a.info.config.latent});
+  const torch::Tensor y = torch::eye(3).narrow(0, 0, 2);
+  const torch::Tensor v = torch::randn({2, 6});
+  EXPECT_TRUE(torch::equal(a.net->Decode(z, y, v).body, b.net->Decode(z, y, v).body));
+  // A sidecar that lies about the classes is refused with the field named.
+  nlohmann::json j = ToJson(a.info);
+  j["classes"][0]["actors"] = 7;
+  try {
+    GeneratorInfoFromJson(j, "x.json");
+    FAIL();
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("classes.actors"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace dsag::model
