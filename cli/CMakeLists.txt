@@ -26,7 +26,7 @@ target_link_libraries(dsag-render PRIVATE dsag_cli_common dsag_core dsag_formats
 # its commands say so.
 add_dependencies(dsag dsag-core dsag-render)
 if(DSAG_WITH_TORCH)
-  add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc metrics.cc metrics_score.cc)
+  add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc generator.cc metrics.cc metrics_score.cc)
   target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch DSAG_WITH_TORCH=1)
   target_link_libraries(dsag-torch PRIVATE
     dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics

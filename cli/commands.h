@@ -16,5 +16,8 @@ int RunPrep(int argc, char** argv);
 int RunMerge(int argc, char** argv);
 int RunCompare(int argc, char** argv);
 int RunClassifier(int argc, char** argv);
+int RunTrain(int argc, char** argv);
+int RunGenerate(int argc, char** argv);
+int RunExportModel(int argc, char** argv);
 
 }  // namespace dsag::cli

@@ -1,6 +1,6 @@
-// dsag demo: the chain on the built-in synthetic corpus, in a minute or two on
+// dsag demo: the whole chain on the built-in synthetic corpus, in minutes on
 // a laptop CPU. Each step calls one library; the command only sequences them
-// and writes DIR/report.json. Steps grow as capabilities land:
+// and writes DIR/report.json:
 //   1 synth corpus (ExPose or VIBE layout) + truth.h5      prep/synth.h
 //   2 validate truth.h5                                     formats/dataset.h
 //   3 summary per class and split                           formats/dataset_summary.h
@@ -9,7 +9,12 @@
 //   5 compare dataset.h5 with the truth                     prep/compare.h
 //   6 MMD-A / MMD-S of one half of each class vs the other  metrics/
 //     (the "real vs real" floor any generator is judged against)
-//   7 contact sheets and a video of a few sequences          render/
+//   7 classifier (ctrgcn-lite) on the training split        classifier/train.h
+//   8 DSAG generator (configs/dsag_tiny.yaml)               model/dsag_train.h
+//   9 generate the test split's class counts                model/dsag_train.h
+//  10 metrics score: generated vs the test split            cli/metrics_score.h
+//  11 pictures: real beside generated per class, a video    render/
+// --quick runs 1-6 and the pictures of the real data only.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -18,20 +23,33 @@
 #include <filesystem>
 #include <iostream>
 
+#include "classifier/checkpoint.h"
+#include "classifier/train.h"
 #include "cli/commands.h"
+#include "cli/generator.h"
 #include "cli/common.h"
+#include "cli/metrics_score.h"
 #include "core/error.h"
 #include "core/version.h"
 #include "formats/config.h"
 #include "formats/dataset_summary.h"
+#include "formats/motion_set.h"
 #include "formats/npy.h"
+#include "formats/split.h"
 #include "metrics/arrays.h"
 #include "metrics/mmd.h"
 #include "prep/compare.h"
 #include "prep/default_config.h"
 #include "prep/pipeline.h"
 #include "prep/synth.h"
+#include "model/builtin_configs.h"
+#include "model/dsag_train.h"
 #include "render/renderer.h"
+
+#include <cctype>
+#include <fstream>
+#include <iterator>
+#include <opencv2/core.hpp>
 
 namespace dsag::cli {
 namespace {
@@ -106,6 +124,35 @@ std::vector<std::string> RenderExamples(const formats::DatasetReader& reader, co
   return written;
 }
 
+// One picture per class: a contact sheet of the class's first real test
+// sequence above one of its first generated sequence.
+std::vector<std::string> RealBesideGenerated(const std::string& real_path, const std::string& gen_path,
+                                             const fs::path& dir) {
+  fs::create_directories(dir);
+  const formats::DatasetReader real(real_path), gen(gen_path);
+  std::vector<std::string> written;
+  for (size_t c = 0; c < gen.class_names().size(); ++c) {
+    int64_t ri = -1, gi = -1;
+    for (int64_t i = 0; i < real.num_sequences() && ri < 0; ++i)
+      if (real.metadata()[i].label == static_cast<int>(c)) ri = i;
+    for (int64_t i = 0; i < gen.num_sequences() && gi < 0; ++i)
+      if (gen.metadata()[i].label == static_cast<int>(c)) gi = i;
+    if (ri < 0 || gi < 0) continue;
+    const core::Sequence rq = real.ReadSequence(ri), gq = gen.ReadSequence(gi);
+    const std::string name = real.class_names()[c];
+    render::SequenceRenderer rr(real.skeleton(), rq, {}, "real: " + name + "  " + rq.name);
+    render::SequenceRenderer gr(gen.skeleton(), gq, {}, "generated: " + name + "  " + gq.name);
+    cv::Mat sheet;
+    cv::vconcat(rr.ContactSheet(8, 4), gr.ContactSheet(8, 4), sheet);
+    std::string file = name;
+    for (char& ch : file)
+      if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+    written.push_back((dir / ("real_vs_generated_" + std::to_string(c) + "_" + file + ".png")).string());
+    render::WriteImage(written.back(), sheet);
+  }
+  return written;
+}
+
 }  // namespace
 
 int RunDemo(int argc, char** argv) {
@@ -115,8 +162,14 @@ int RunDemo(int argc, char** argv) {
   prep::SynthOptions synth;
   synth.corpus.classes = 8;
   synth.corpus.per_class = 6;
-  bool force = false;
+  bool force = false, quick = false;
+  int classifier_epochs = 40, generator_epochs = 60;
   AddCommonOptions(&app, &common);
+  app.add_flag("--quick", quick, "Only the data path (synth, prep, compare, MMD floor, pictures): seconds");
+  app.add_option("--classifier-epochs", classifier_epochs, "Epochs of the classifier")
+      ->capture_default_str()->check(CLI::Range(1, 10000));
+  app.add_option("--generator-epochs", generator_epochs, "Epochs of the generator")
+      ->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--out", out, "Output folder");
   app.add_option("--format", format, "Estimator layout of the corpus")
       ->check(CLI::IsMember({"expose", "vibe"}));
@@ -127,6 +180,13 @@ int RunDemo(int argc, char** argv) {
   app.add_flag("--force", force, "Replace a previous demo in --out");
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    const int steps = quick ? 7 : 11;
+    if (!quick) {
+      synth.corpus.max_frames = 128;  // the generator's 32 steps x stride 4
+      // A classifier and a generator need more than the data path's few sequences.
+      if (app.count("--classes") == 0) synth.corpus.classes = 6;
+      if (app.count("--per-class") == 0) synth.corpus.per_class = 40;
+    }
     const auto start = Clock::now();
     const fs::path dir(out);
     if (fs::exists(dir) && !fs::is_empty(dir) && !force && !fs::exists(dir / "report.json"))
@@ -134,7 +194,7 @@ int RunDemo(int argc, char** argv) {
     nlohmann::ordered_json report = {{"dsag", core::Version()}, {"threads", runtime.threads()}};
 
     auto t = Clock::now();
-    spdlog::info("[1/7] synth: {} classes x {} sequences, {} layout", synth.corpus.classes,
+    spdlog::info("[1/{}] synth: {} classes x {} sequences, {} layout", steps, synth.corpus.classes,
                  synth.corpus.per_class, format);
     const auto s = prep::WriteSynthCorpus(synth, prep::ParseSynthFormat(format),
                                           (dir / "corpus").string(), /*force=*/true,
@@ -144,17 +204,17 @@ int RunDemo(int argc, char** argv) {
                        {"bytes", s.bytes},           {"seconds", Since(t)}};
 
     const std::string truth = (dir / "corpus" / "truth.h5").string();
-    spdlog::info("[2/7] validate {}", truth);
+    spdlog::info("[2/{}] validate {}", steps, truth);
     const auto v = formats::ValidateDataset(truth);
     report["validate"] = {{"ok", v.ok}, {"problems", v.problems}};
     if (!v.ok) throw core::InputError(truth, "", v.Summary());
 
-    spdlog::info("[3/7] inspect");
+    spdlog::info("[3/{}] inspect", steps);
     const formats::DatasetReader reader(truth);
     std::cout << formats::FormatSummary(formats::Summarize(reader)) << "\n";
 
     t = Clock::now();
-    spdlog::info("[4/7] prep: track, filter, refine the {} files", format);
+    spdlog::info("[4/{}] prep: track, filter, refine the {} files", steps, format);
     prep::PrepOptions prep_options;
     formats::ConfigBinder binder;
     prep_options.Bind(&binder);
@@ -174,7 +234,7 @@ int RunDemo(int argc, char** argv) {
                       {"seconds", Since(t)}, {"frames_per_second", pr.frames / Since(t)}};
 
     t = Clock::now();
-    spdlog::info("[5/7] compare dataset.h5 with the truth");
+    spdlog::info("[5/{}] compare dataset.h5 with the truth", steps);
     const prep::CompareReport cr = prep::CompareDatasets(truth, dataset);
     report["compare"] = {{"matched", cr.matched},
                          {"mpjpe_mm", JsonNumber(cr.errors.mpjpe_mm)},
@@ -186,20 +246,142 @@ int RunDemo(int argc, char** argv) {
                          {"seconds", Since(t)}};
 
     t = Clock::now();
-    spdlog::info("[6/7] metrics: MMD of one half of each class against the other");
+    spdlog::info("[6/{}] metrics: MMD of one half of each class against the other", steps);
     report["mmd_half_vs_half"] = HalfVsHalfMmd(reader.ReadAll(), 64);
     report["mmd_half_vs_half"]["seconds"] = Since(t);
 
+    std::vector<std::string> pictures;
+    std::string metrics_md, generated_path;
+    if (!quick) {
+      const formats::SplitSelector train_part{"cross_subject", formats::SplitPart::kTrain};
+      const formats::SplitSelector test_part{"cross_subject", formats::SplitPart::kTest};
+      t = Clock::now();
+      spdlog::info("[7/{}] classifier: ctrgcn-lite on the training split, {} epochs", steps, classifier_epochs);
+      const std::string clf = (dir / "classifier.pt").string();
+      {
+        classifier::TrainOptions o;
+        formats::ConfigBinder b;
+        o.Bind(&b);
+        o.epochs = classifier_epochs;
+        const formats::MotionSet train_set(dataset, train_part);
+        const auto summary = classifier::TrainClassifier(train_set, o, clf, false, b.Dump());
+        const formats::MotionSet test_set(dataset, test_part);
+        auto loaded = classifier::LoadClassifier(clf);
+        const auto map = classifier::MatchClasses(loaded.info, test_set, clf, true);
+        const auto inf = classifier::RunInference(*loaded.model, loaded.info.transform, test_set, map);
+        std::vector<int> truth(test_set.size());
+        for (int64_t i = 0; i < test_set.size(); ++i) truth[i] = map[test_set.label(i)];
+        const auto ev = classifier::Evaluate(inf, truth);
+        report["classifier"] = nlohmann::ordered_json{{"out", clf},
+                                                      {"epochs", classifier_epochs},
+                                                      {"train_samples", summary.train_samples},
+                                                      {"test_samples", ev.n},
+                                                      {"test_top1", JsonNumber(ev.top1)},
+                                                      {"seconds", Since(t)}};
+      }
+
+      t = Clock::now();
+      spdlog::info("[8/{}] generator: DSAG (configs/dsag_tiny.yaml) on the training split, {} epochs", steps,
+                   generator_epochs);
+      const fs::path run = dir / "generator";
+      fs::create_directories(run);
+      {
+        const formats::DatasetReader ds(dataset);
+        model::TrainRequest r;
+        r.skeleton = ds.skeleton();
+        r.class_names = ds.class_names();
+        r.class_source_ids = ds.class_source_ids();
+        for (int64_t i : formats::SelectSplit(ds.metadata(), train_part.name, train_part.part, dataset))
+          r.sequences.push_back(ds.ReadSequence(i));
+        r.fps = r.sequences.empty() ? 30.0 : r.sequences[0].fps;
+        r.data_path = dataset;
+        r.split = train_part.ToString();
+        r.dataset_checksum = formats::MotionSet(dataset, train_part).ContentChecksum();
+        formats::ConfigBinder b;
+        r.config.Bind(&b);
+        std::string source;
+        b.LoadString(model::GeneratorConfigText("tiny", &source), source);
+        b.Set("epochs=" + std::to_string(generator_epochs), "dsag demo");
+        r.config_yaml = b.Dump();
+        r.out_dir = run.string();
+        if (fs::exists(run / "last.pt")) fs::remove(run / "last.pt");
+        const model::TrainResult tr = model::TrainGenerator(r);
+        WriteLossChart((run / "loss.png").string(), tr.log);
+        report["generator"] = nlohmann::ordered_json{{"out", (run / "last.pt").string()},
+                               {"epochs", generator_epochs},
+                               {"train_samples", tr.samples},
+                               {"parameters", tr.parameters},
+                               {"first_loss", tr.log.empty() ? 0.0 : tr.log.front().loss},
+                               {"final_loss", tr.log.empty() ? 0.0 : tr.log.back().loss},
+                               {"samples_per_second", tr.log.empty() ? 0.0 : tr.log.back().samples_per_second},
+                               {"seconds", Since(t)}};
+      }
+
+      t = Clock::now();
+      spdlog::info("[9/{}] generate the test split's class counts", steps);
+      const std::string generated = (dir / "generated.h5").string();
+      {
+        const model::LoadedGenerator g = model::LoadGenerator((run / "last.pt").string());
+        const formats::DatasetReader ds(dataset);
+        model::GenerateRequest req;
+        for (int64_t i : formats::SelectSplit(ds.metadata(), test_part.name, test_part.part, dataset))
+          req.labels.push_back(ds.metadata()[i].label);
+        std::sort(req.labels.begin(), req.labels.end());
+        req.seed = static_cast<uint64_t>(synth.corpus.seed);
+        core::Dataset gen;
+        gen.skeleton = g.info.skeleton;
+        gen.class_names = g.info.class_names;
+        gen.class_source_ids = g.info.class_source_ids;
+        gen.sequences = model::Generate(g, req);
+        gen.provenance = core::MakeProvenance("generated", CommandLine(argc, argv),
+                                              "checkpoint: " + (run / "last.pt").string() + "\n");
+        formats::WriteDataset(generated, gen);
+        report["generate"] = nlohmann::ordered_json{{"out", generated}, {"sequences", gen.sequences.size()}, {"seconds", Since(t)}};
+      }
+
+      t = Clock::now();
+      spdlog::info("[10/{}] metrics score: generated vs the test split", steps);
+      {
+        ScoreCommand sc;
+        sc.real.path = dataset;
+        sc.real.split = test_part;
+        sc.real_split = test_part.ToString();
+        sc.generated.path = generated;
+        sc.classifier = clf;
+        sc.out = (dir / "score").string();
+        sc.options.repeats = 5;
+        sc.cache = (dir / "cache").string();
+        sc.quiet = true;
+        sc.command_line = CommandLine(argc, argv);
+        RunScore(sc);
+        metrics_md = (dir / "score" / "metrics.md").string();
+        std::ifstream in((dir / "score" / "metrics.json").string());
+        nlohmann::json m;
+        in >> m;
+        report["score"] = nlohmann::ordered_json{{"out", sc.out}, {"metrics", m.value("summary", nlohmann::json::object())},
+                           {"seconds", Since(t)}};
+      }
+      generated_path = generated;
+    }
+
     t = Clock::now();
-    spdlog::info("[7/7] render");
-    report["render"] = {{"files", RenderExamples(reader, dir / "render", 4)},
-                        {"seconds", Since(t)}};
+    spdlog::info("[{}/{}] render{}", steps, steps, quick ? "" : ": real beside generated per class");
+    if (!generated_path.empty()) pictures = RealBesideGenerated(dataset, generated_path, dir / "render");
+    std::vector<std::string> files = RenderExamples(reader, dir / "render", 4);
+    files.insert(files.end(), pictures.begin(), pictures.end());
+    report["render"] = {{"files", files}, {"seconds", Since(t)}};
 
     report["seconds"] = Since(start);
     const std::string text = report.dump(2) + "\n";
     formats::WriteFileAtomic((dir / "report.json").string(),
                              reinterpret_cast<const uint8_t*>(text.data()), text.size());
     std::cout << text;
+    if (!metrics_md.empty()) {
+      std::ifstream md(metrics_md);
+      std::cout << "\n" << std::string(std::istreambuf_iterator<char>(md), {}) << "\n";
+      std::cout << "metrics: " << metrics_md << "\n";
+      for (const auto& p : pictures) std::cout << "picture: " << p << "\n";
+    }
     spdlog::info("demo finished in {:.1f} s; report: {}", Since(start),
                  (dir / "report.json").string());
     return kExitOk;

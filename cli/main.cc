@@ -96,6 +96,12 @@ const std::vector<Command>& Commands() {
        "re-refine a dataset (temporal smoothness, single-axis fingers)"},
       {"classifier", Companion::kTorch, DSAG_TORCH(RunClassifier),
        "describe | train | eval | features | import | export: the skeleton classifier"},
+      {"train", Companion::kTorch, DSAG_TORCH(RunTrain),
+       "train the DSAG generator on a dataset"},
+      {"generate", Companion::kTorch, DSAG_TORCH(RunGenerate),
+       "sample a trained generator -> generated set (.h5)"},
+      {"export-model", Companion::kTorch, DSAG_TORCH(RunExportModel),
+       "a generator checkpoint as a plain PyTorch state_dict"},
       {"metrics", Companion::kCore, DSAG_CORE_AND_TORCH(RunMetrics),
        "score | table | mmd | fid | diversity: scores of a generated set", "score"},
       {"demo", Companion::kTorch, DSAG_TORCH(RunDemo),
@@ -106,7 +112,7 @@ const std::vector<Command>& Commands() {
 
 void PrintUsage(std::FILE* out) {
   std::fprintf(out, "usage: dsag <command> [options]\n\ncommands:\n");
-  for (const auto& c : Commands()) std::fprintf(out, "  %-10s %s\n", c.name, c.help);
+  for (const auto& c : Commands()) std::fprintf(out, "  %-12s %s\n", c.name, c.help);
   std::fprintf(out, "\n'dsag <command> --help' describes a command's options.\n");
 }
 

@@ -1,7 +1,8 @@
 # dsag train: a CPU-sized DSAG for tests and `dsag demo`: 32 steps, a small
-# latent code; the rest as the paper (configs/dsag_ntu_xpose.yaml).
+# latent code (32 steps x stride 4 = 128 frames, 4 s at 30 fps); the rest as the
+# paper (configs/dsag_ntu_xpose.yaml).
 frames: 32
-stride: 2
+stride: 4
 actors: 2
 latent: 64
 components: 0         # one per class
@@ -9,6 +10,6 @@ epochs: 30
 batch_size: 16
 learning_rate: 0.003
 weight_decay: 0.0
-lr_step: 20
+lr_step: 100         # no decay within the demo's budget
 lr_gamma: 0.5
 seed: 0

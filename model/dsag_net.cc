@@ -389,16 +389,41 @@ torch::Tensor SixdToMatrices(const torch::Tensor& sixd) {
 
 torch::Tensor ForwardKinematics(const torch::Tensor& R, const torch::Tensor& offsets,
                                 const std::vector<int>& parents) {
+  // Joints of one depth in the tree at once: each level is one batched
+  // product with its parents' (the previous level's) transforms, so an
+  // SMPL-H skeleton takes 11 steps instead of 51.
   const int J = static_cast<int>(parents.size());
-  std::vector<torch::Tensor> G(J), pos(J);
-  G[0] = R.select(1, 0);
-  pos[0] = offsets.select(1, 0);
-  for (int j = 1; j < J; ++j) {
-    const int p = parents[j];
-    G[j] = torch::matmul(G[p], R.select(1, j));
-    pos[j] = pos[p] + torch::matmul(G[p], offsets.select(1, j).unsqueeze(-1)).squeeze(-1);
+  std::vector<int> depth(J, 0), slot(J, 0);
+  std::vector<std::vector<int64_t>> level_joints, level_parent_slots;
+  for (int j = 0; j < J; ++j) {
+    depth[j] = j == 0 ? 0 : depth[parents[j]] + 1;
+    if (depth[j] >= static_cast<int>(level_joints.size())) {
+      level_joints.emplace_back();
+      level_parent_slots.emplace_back();
+    }
+    slot[j] = static_cast<int>(level_joints[depth[j]].size());
+    level_joints[depth[j]].push_back(j);
+    level_parent_slots[depth[j]].push_back(j == 0 ? 0 : slot[parents[j]]);
   }
-  return torch::stack(pos, 1);
+  const auto index = [](const std::vector<int64_t>& v) {
+    return torch::tensor(v, torch::TensorOptions().dtype(torch::kInt64));
+  };
+  std::vector<torch::Tensor> G, pos;
+  G.push_back(R.narrow(1, 0, 1));
+  pos.push_back(offsets.narrow(1, 0, 1));
+  for (size_t l = 1; l < level_joints.size(); ++l) {
+    const torch::Tensor js = index(level_joints[l]), ps = index(level_parent_slots[l]);
+    const torch::Tensor Gp = G[l - 1].index_select(1, ps);
+    G.push_back(torch::matmul(Gp, R.index_select(1, js)));
+    pos.push_back(pos[l - 1].index_select(1, ps) +
+                  torch::matmul(Gp, offsets.index_select(1, js).unsqueeze(-1)).squeeze(-1));
+  }
+  // Back from level order to joint order.
+  std::vector<int64_t> where(J);
+  int64_t k = 0;
+  for (const auto& lj : level_joints)
+    for (int64_t j : lj) where[j] = k++;
+  return torch::cat(pos, 1).index_select(1, index(where));
 }
 
 torch::Tensor StreamsToSkeleton(const torch::Tensor& body, const torch::Tensor& hand,

@@ -25,6 +25,7 @@ endif()
 set(DSAG_SNIPPET_DOCS "")
 if(DSAG_WITH_TORCH)
   list(APPEND DSAG_SNIPPET_DOCS METRICS)  # trains a classifier
+  list(APPEND DSAG_SNIPPET_DOCS MODEL)    # trains a generator
 endif()
 foreach(_doc ${DSAG_SNIPPET_DOCS})
   add_test(NAME docs_${_doc}_snippets

@@ -10,10 +10,10 @@
 namespace dsag::testing {
 namespace {
 
-TEST(DemoTest, RunsTheChainAndWritesItsReport) {
+TEST(DemoTest, QuickRunsTheDataPathAndWritesItsReport) {
   TempDir dir;
   const std::string out = dir.File("demo");
-  const auto r = RunDsag({"demo", "--out", out, "--classes", "2", "--per-class", "6", "-q"});
+  const auto r = RunDsag({"demo", "--quick", "--out", out, "--classes", "2", "--per-class", "6", "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream in(out + "/report.json");
   const auto j = nlohmann::json::parse(in);
@@ -37,6 +37,37 @@ TEST(DemoTest, RunsTheChainAndWritesItsReport) {
   EXPECT_EQ(
       RunDsag({"demo", "--out", dir.File("other"), "--classes", "2", "--per-class", "2"}).exit_code,
       1);
+  EXPECT_FALSE(j.contains("generator"));
+}
+
+// The whole chain, with a few epochs: classifier, generator, generated set,
+// the score and the real-beside-generated pictures.
+TEST(DemoTest, RunsTheWholeChain) {
+  TempDir dir;
+  const std::string out = dir.File("demo");
+  const auto r = RunDsag({"demo", "--out", out, "--classes", "3", "--per-class", "24",
+                          "--classifier-epochs", "2", "--generator-epochs", "2", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(out + "/report.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["synth"]["sequences"], 72);
+  EXPECT_GT(j["classifier"]["test_samples"].get<int>(), 0);
+  EXPECT_EQ(j["generator"]["epochs"], 2);
+  EXPECT_GT(j["generator"]["train_samples"].get<int>(), 0);
+  // As many generated sequences as the test split holds.
+  EXPECT_EQ(j["generate"]["sequences"], j["classifier"]["test_samples"]);
+  for (const char* m : {"mmd_a", "mmd_s", "fid", "accuracy"})
+    EXPECT_TRUE(j["score"]["metrics"][m]["mean"].is_number()) << m;
+  EXPECT_TRUE(std::filesystem::exists(out + "/score/metrics.md"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/generator/last.pt"));
+  EXPECT_GT(std::filesystem::file_size(out + "/generator/loss.png"), 1000u);
+  EXPECT_TRUE(std::filesystem::exists(out + "/generator/train.csv"));
+  int pictures = 0;
+  for (const auto& f : j["render"]["files"])
+    pictures += f.get<std::string>().find("real_vs_generated_") != std::string::npos;
+  EXPECT_EQ(pictures, 3);
+  EXPECT_NE(r.out.find("| MMD-A"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("metrics: "), std::string::npos);
 }
 
 }  // namespace

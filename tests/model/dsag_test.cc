@@ -190,24 +190,26 @@ TEST(DsagData, Representation) {
   DsagConfig c = Builtin("tiny");
   const DsagData x = MakeDsagData(d.sequences, d.skeleton, d.class_source_ids, c, "tiny");
   ASSERT_EQ(x.n, 6);
-  // 24 frames at stride 2: 12 steps; 25 frames: 13.
-  EXPECT_EQ(x.length[0], 12);
-  EXPECT_EQ(x.length[1], 13);
+  // 24 frames at stride 4: 6 steps; 25 frames: 7.
+  ASSERT_EQ(c.stride, 4);
+  EXPECT_EQ(x.length[0], 6);
+  EXPECT_EQ(x.length[1], 7);
   const int T = c.frames, P = 2, Jb = 22;
   // A one-actor sequence fills slot 2 with actor 1.
   const float* b = x.body.data();
   EXPECT_EQ(0, std::memcmp(b, b + Jb * 6, Jb * 6 * sizeof(float)));
   // Steps past the length repeat the last one.
   const size_t step = static_cast<size_t>(P) * Jb * 6;
-  EXPECT_EQ(0, std::memcmp(b + 11 * step, b + 20 * step, step * sizeof(float)));
+  EXPECT_EQ(0, std::memcmp(b + 5 * step, b + 20 * step, step * sizeof(float)));
+  EXPECT_NE(0, std::memcmp(b + 4 * step, b + 5 * step, step * sizeof(float)));
   // Trajectory: actor 1 starts at the origin; a duplicated actor 2 is at 0.
   EXPECT_EQ(x.root[0], 0.f);
   EXPECT_EQ(x.root[3], 0.f);
   // Duration curve: t / L, 1 from L on and at the last step.
-  EXPECT_FLOAT_EQ(x.duration[6], 6.0f / 12);
-  EXPECT_FLOAT_EQ(x.duration[12], 1.0f);
+  EXPECT_FLOAT_EQ(x.duration[3], 3.0f / 6);
+  EXPECT_FLOAT_EQ(x.duration[6], 1.0f);
   EXPECT_FLOAT_EQ(x.duration[T - 1], 1.0f);
-  EXPECT_EQ(LengthFromCurve(x.duration.data(), T, c.duration_threshold), 12);
+  EXPECT_EQ(LengthFromCurve(x.duration.data(), T, c.duration_threshold), 6);
   // Class 3 (two actors): slot 2's trajectory is its root minus actor 1's.
   const size_t i = 4;
   EXPECT_EQ(x.num_actors[i], 2);

@@ -1,0 +1,361 @@
+// dsag train | generate | export-model: the DSAG generator (docs/MODEL.md).
+#include <fmt/core.h>
+#include <spdlog/spdlog.h>
+#include <torch/cuda.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <map>
+
+#include "classifier/checkpoint.h"
+#include "cli/commands.h"
+#include "cli/generator.h"
+#include "cli/common.h"
+#include "core/error.h"
+#include "core/version.h"
+#include "formats/config.h"
+#include "formats/dataset.h"
+#include "formats/motion_set.h"
+#include "formats/npy.h"
+#include "formats/split.h"
+#include "formats/torch_state_dict.h"
+#include "model/builtin_configs.h"
+#include "model/dsag_config.h"
+#include "model/dsag_data.h"
+#include "model/dsag_net.h"
+#include "model/dsag_train.h"
+#include "render/chart.h"
+#include "render/renderer.h"
+
+namespace dsag::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+void CheckDevice(const std::string& device) {
+  if (device != "cpu" && device.rfind("cuda", 0) != 0)
+    throw core::UsageError("--device: expected cpu or cuda[:N], found " + device);
+  if (device != "cpu" && !torch::cuda::is_available())
+    throw core::UsageError("--device " + device + ": this build of libtorch sees no CUDA device");
+  if (device != "cpu")
+    throw core::UsageError("--device " + device + ": generator training on CUDA is not built yet (cpu only)");
+}
+
+bool SameFile(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
+// ---------------------------------------------------------------- train
+struct TrainCli {
+  std::string data, split = "xsub", config = "ntu_xpose", out, device = "cpu", init_from;
+  std::vector<std::string> sets;
+  int epochs = -1, seed = -1;
+  bool resume = false, json = false, print_model = false;
+  int num_classes = 120;
+  std::string topology = "smplh52";
+};
+
+model::DsagConfig BindConfig(const TrainCli& c, std::string* yaml) {
+  model::DsagConfig config;
+  formats::ConfigBinder binder;
+  config.Bind(&binder);
+  std::string source;
+  binder.LoadString(model::GeneratorConfigText(c.config, &source), source);
+  for (const auto& s : c.sets) binder.Set(s, "--set");
+  if (c.epochs >= 0) binder.Set("epochs=" + std::to_string(c.epochs), "--epochs");
+  if (c.seed >= 0) binder.Set("seed=" + std::to_string(c.seed), "--seed");
+  if (const std::string why = config.Check(); !why.empty())
+    throw core::UsageError("generator config (" + source + "): " + why);
+  *yaml = binder.Dump();
+  return config;
+}
+
+int PrintModel(const TrainCli& c) {
+  std::string yaml;
+  const model::DsagConfig config = BindConfig(c, &yaml);
+  if (c.num_classes < 1 || c.num_classes > 100000) throw core::UsageError("--num-classes must be in 1..100000");
+  model::GeneratorInfo info;
+  info.config = config;
+  info.skeleton = core::SkeletonFromId(c.topology);
+  info.class_names.resize(c.num_classes);
+  const model::DsagShape shape = model::ShapeOf(info);
+  model::DsagNet net(config, shape);
+  int64_t buffers = 0;
+  for (const auto& b : net->buffers()) buffers += b.numel();
+  const int64_t state = static_cast<int64_t>(classifier::NamedState(*net).size());
+  nlohmann::ordered_json j = {{"parameters", net->NumParameters()},
+                              {"buffer_values", buffers},
+                              {"state_dict_entries", state},
+                              {"config", c.config},
+                              {"topology", info.skeleton.Id()},
+                              {"num_classes", c.num_classes},
+                              {"frames", shape.frames},
+                              {"actors", shape.actors},
+                              {"body_joints", shape.body_joints},
+                              {"hand_joints", shape.hand_joints},
+                              {"feature", shape.feature()},
+                              {"latent", shape.latent},
+                              {"components", shape.components}};
+  if (c.json) {
+    PrintJson(j);
+  } else {
+    std::cout << fmt::format("DSAG ({}) on {}, {} classes\n", c.config, info.skeleton.Id(), c.num_classes)
+              << fmt::format("  parameters  {}\n", net->NumParameters())
+              << fmt::format("  streams     body {} joints{}\n", shape.body_joints,
+                             shape.hand_joints ? fmt::format(", hands {} joints", shape.hand_joints) : std::string())
+              << fmt::format("  input       ({}, {} steps, {} actors)\n", "N", shape.frames, shape.actors)
+              << fmt::format("  latent      {} (encoder width {}), {} prior components\n", shape.latent,
+                             shape.feature(), shape.components);
+  }
+  return kExitOk;
+}
+
+int Train(const TrainCli& c) {
+  if (c.print_model) return PrintModel(c);
+  CheckDevice(c.device);
+  if (c.data.empty()) throw core::UsageError("--data is required (or --print-model)");
+  if (c.out.empty()) throw core::UsageError("--out must name the run folder");
+  std::string yaml;
+  const model::DsagConfig config = BindConfig(c, &yaml);
+  if (fs::exists(fs::path(c.out) / "last.pt") && !c.resume)
+    throw core::UsageError("--out " + c.out + " holds a training run (last.pt); pass --resume to continue it, or another --out");
+  if (SameFile(c.data, c.out)) throw core::UsageError("--out is the --data file");
+
+  formats::SplitSelector split;
+  if (!c.split.empty() && c.split != "all") {
+    split = formats::ParseSplit(c.split);
+    if (split.part == formats::SplitPart::kTest)
+      throw core::UsageError("--split " + c.split + ": the generator trains on a training part, never on a test split");
+    split.part = formats::SplitPart::kTrain;
+  }
+  const formats::DatasetReader reader(c.data);
+  MakeOutputFolder(c.out, "--out");  // after the data opened: no empty run folder for a typo
+  std::vector<int64_t> items;
+  if (split.name.empty()) {
+    for (int64_t i = 0; i < reader.num_sequences(); ++i) items.push_back(i);
+  } else {
+    items = formats::SelectSplit(reader.metadata(), split.name, split.part, c.data);
+  }
+  model::TrainRequest r;
+  r.skeleton = reader.skeleton();
+  r.class_names = reader.class_names();
+  r.class_source_ids = reader.class_source_ids();
+  r.data_path = c.data;
+  r.split = split.name.empty() ? "all" : split.ToString();
+  r.config = config;
+  r.config_yaml = yaml;
+  r.out_dir = c.out;
+  r.resume = c.resume;
+  r.init_from = c.init_from;
+  double fps = 0;
+  for (int64_t i : items) {
+    r.sequences.push_back(reader.ReadSequence(i));
+    fps += r.sequences.back().fps / static_cast<double>(items.size());
+  }
+  r.fps = fps > 0 ? fps : 30.0;
+  formats::MotionSpec spec;
+  spec.path = c.data;
+  spec.split = split;
+  r.dataset_checksum = formats::MotionSet::Open(spec).ContentChecksum();
+  spdlog::info("training DSAG ({}) on {} sequences of {} ({})", c.config, r.sequences.size(), c.data, r.split);
+  const fs::path dir(c.out);
+  const model::TrainResult result = model::TrainGenerator(r, [&](const model::EpochRow&) {});
+  WriteLossChart((dir / "loss.png").string(),
+                 result.log);
+  nlohmann::ordered_json report = {{"out", c.out},
+                                   {"checkpoint", (dir / "last.pt").string()},
+                                   {"sidecar", (dir / "last.json").string()},
+                                   {"log", (dir / "train.csv").string()},
+                                   {"chart", (dir / "loss.png").string()},
+                                   {"samples", result.samples},
+                                   {"parameters", result.parameters},
+                                   {"epochs", static_cast<int>(result.log.size())}};
+  if (!result.log.empty()) {
+    report["final_loss"] = result.log.back().loss;
+    report["samples_per_second"] = result.log.back().samples_per_second;
+  }
+  if (c.json) {
+    PrintJson(report);
+  } else {
+    std::cout << fmt::format("wrote {}: {} epochs on {} sequences", (dir / "last.pt").string(),
+                             result.log.size(), result.samples);
+    if (!result.log.empty()) std::cout << fmt::format(", final loss {:.4f}", result.log.back().loss);
+    std::cout << "\n";
+  }
+  return kExitOk;
+}
+
+// ---------------------------------------------------------------- generate
+struct GenerateCli {
+  std::string checkpoint, out, like, split = "xsub:test";
+  std::vector<std::string> classes;
+  int per_class = 0, batch_size = 100;
+  int64_t seed = 0;
+  bool json = false;
+};
+
+int Generate(const GenerateCli& c) {
+  if (c.out.empty()) throw core::UsageError("--out must name the generated set (.h5)");
+  if (SameFile(c.out, c.checkpoint) || (!c.like.empty() && SameFile(c.out, c.like)))
+    throw core::UsageError("--out " + c.out + " is one of the inputs");
+  if ((c.per_class > 0) == !c.like.empty())
+    throw core::UsageError("give one of --per-class N or --like DATASET (with --split)");
+  const model::LoadedGenerator g = model::LoadGenerator(c.checkpoint);
+  const auto& info = g.info;
+  const int C = static_cast<int>(info.class_names.size());
+  // --classes: names or source ids of the generator's classes.
+  std::vector<bool> chosen(C, c.classes.empty());
+  for (const std::string& want : c.classes) {
+    bool found = false;
+    for (int k = 0; k < C; ++k)
+      if (info.class_names[k] == want || std::to_string(info.class_source_ids[k]) == want) chosen[k] = found = true;
+    if (!found) throw core::UsageError("--classes " + want + ": not a class (name or source id) of " + c.checkpoint);
+  }
+  std::vector<int> labels;
+  if (c.per_class > 0) {
+    if (c.per_class > 1000000) throw core::UsageError("--per-class must be at most 1000000");
+    for (int k = 0; k < C; ++k)
+      if (chosen[k]) labels.insert(labels.end(), c.per_class, k);
+  } else {
+    formats::SplitSelector s = formats::ParseSplit(c.split);
+    if (s.part == formats::SplitPart::kAll) s.part = formats::SplitPart::kTest;
+    const formats::DatasetReader reader(c.like);
+    const auto items = formats::SelectSplit(reader.metadata(), s.name, s.part, c.like);
+    for (int64_t i : items) {
+      const int l = reader.metadata()[i].label;
+      const int id = reader.class_source_ids()[l];
+      int k = -1;
+      for (int q = 0; q < C; ++q)
+        if (id >= 0 ? info.class_source_ids[q] == id : info.class_names[q] == reader.class_names()[l]) k = q;
+      if (k < 0)
+        throw core::InputError(c.like, "/classes",
+                               "class '" + reader.class_names()[l] + "' is not a class of the generator " + c.checkpoint);
+      if (chosen[k]) labels.push_back(k);
+    }
+    std::stable_sort(labels.begin(), labels.end());
+  }
+  if (labels.empty()) throw core::UsageError("nothing to generate (no class chosen)");
+  model::GenerateRequest req;
+  req.labels = labels;
+  req.seed = static_cast<uint64_t>(c.seed);
+  req.batch_size = c.batch_size;
+  core::Dataset ds;
+  ds.skeleton = info.skeleton;
+  ds.class_names = info.class_names;
+  ds.class_source_ids = info.class_source_ids;
+  ds.sequences = model::Generate(g, req);
+  const std::string cfg = fmt::format("checkpoint: {}\nseed: {}\nsequences: {}\n{}", c.checkpoint, c.seed,
+                                      labels.size(), c.like.empty() ? fmt::format("per_class: {}\n", c.per_class)
+                                                                    : fmt::format("like: {}\nsplit: {}\n", c.like, c.split));
+  ds.provenance = core::MakeProvenance("generated", "dsag generate --checkpoint " + c.checkpoint, cfg);
+  formats::WriteDataset(c.out, ds);
+  int64_t frames = 0;
+  for (const auto& q : ds.sequences) frames += q.num_frames;
+  const nlohmann::ordered_json report = {{"out", c.out}, {"sequences", ds.sequences.size()},
+                                         {"frames", frames}, {"classes", std::count(chosen.begin(), chosen.end(), true)},
+                                         {"seed", c.seed}};
+  if (c.json)
+    PrintJson(report);
+  else
+    std::cout << fmt::format("wrote {}: {} sequences, {} frames\n", c.out, ds.sequences.size(), frames);
+  return kExitOk;
+}
+
+}  // namespace
+
+void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>& log) {
+  if (log.empty()) return;
+  std::vector<render::Series> series;
+  render::Series total{"loss", {}, {}};
+  for (const auto& e : log) {
+    total.x.push_back(e.epoch);
+    total.y.push_back(e.loss);
+  }
+  series.push_back(total);
+  for (size_t k = 0; k < log[0].terms.size(); ++k) {
+    render::Series s{log[0].terms[k].first, {}, {}};
+    for (const auto& e : log) {
+      s.x.push_back(e.epoch);
+      s.y.push_back(k < e.terms.size() && e.terms[k].second > 0 ? e.terms[k].second : std::nan(""));
+    }
+    series.push_back(s);
+  }
+  render::ChartOptions chart;
+  chart.title = "DSAG training loss (terms unweighted)";
+  chart.x_label = "epoch";
+  chart.log_y = true;
+  for (auto& s : series)
+    for (double& y : s.y)
+      if (!(y > 0)) y = std::nan("");
+  render::WriteImage(path, render::LineChart(series, chart));
+}
+
+int RunTrain(int argc, char** argv) {
+  CLI::App app("Train the DSAG generator on a dataset's training split", "dsag train");
+  CommonOptions common;
+  TrainCli c;
+  AddCommonOptions(&app, &common);
+  app.add_option("--data", c.data, "Dataset .h5 (with rotations)");
+  app.add_option("--split", c.split, "xsub | xset | NAME[:train], or all")->capture_default_str();
+  std::string names;
+  for (const auto& b : model::BuiltinConfigs()) names += std::string(names.empty() ? "" : ", ") + b.name;
+  app.add_option("--config", c.config, "YAML config file or a built-in (" + names + ")")->capture_default_str();
+  app.add_option("--set", c.sets, "key=value config overrides (repeatable)");
+  app.add_option("--epochs", c.epochs, "Epochs (default: the config's)");
+  app.add_option("--seed", c.seed, "Seed (default: the config's)");
+  app.add_option("--device", c.device, "cpu | cuda[:N]")->capture_default_str();
+  app.add_option("--init-from", c.init_from, "A state_dict .pt to start from (e.g. the release's, re-saved)");
+  app.add_option("--out", c.out, "Run folder (last.pt, last.json, train.csv, loss.png)");
+  app.add_flag("--resume", c.resume, "Continue the run in --out");
+  app.add_flag("--print-model", c.print_model, "Print the network's size for --config and stop (no data)");
+  app.add_option("--num-classes", c.num_classes, "With --print-model: classes")->capture_default_str();
+  app.add_option("--topology", c.topology, "With --print-model: skeleton")->capture_default_str();
+  app.add_flag("--json", c.json, "Print one JSON object");
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    return Train(c);
+  });
+}
+
+int RunGenerate(int argc, char** argv) {
+  CLI::App app("Sample a trained DSAG generator into a generated set (.h5)", "dsag generate");
+  CommonOptions common;
+  GenerateCli c;
+  AddCommonOptions(&app, &common);
+  app.add_option("--checkpoint", c.checkpoint, "RUN/last.pt of dsag train")->required();
+  app.add_option("--out", c.out, "Generated set .h5 (dataset schema, source=generated)")->required();
+  app.add_option("--per-class", c.per_class, "Sequences per class");
+  app.add_option("--like", c.like, "Dataset whose split part's class counts to match");
+  app.add_option("--split", c.split, "With --like: xsub:test | xset:test | NAME[:part]")->capture_default_str();
+  app.add_option("--classes", c.classes, "Only these classes (names or source ids)")->delimiter(',');
+  app.add_option("--seed", c.seed, "Seed")->capture_default_str()->check(CLI::NonNegativeNumber);
+  app.add_option("--batch-size", c.batch_size, "Sequences per decoder pass")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_flag("--json", c.json, "Print one JSON object");
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    return Generate(c);
+  });
+}
+
+int RunExportModel(int argc, char** argv) {
+  CLI::App app("Write a generator checkpoint's weights as a plain PyTorch state_dict", "dsag export-model");
+  CommonOptions common;
+  std::string in, out;
+  AddCommonOptions(&app, &common);
+  app.add_option("checkpoint", in, "RUN/last.pt of dsag train")->required();
+  app.add_option("--out", out, "state_dict .pt (torch.load; the release's Model loads it)")->required();
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    if (SameFile(in, out)) throw core::UsageError("--out is the checkpoint itself");
+    model::LoadedGenerator g = model::LoadGenerator(in);
+    const auto bytes = formats::SerializeTorchStateDict(classifier::ExportState(*g.net));
+    formats::WriteFileAtomic(out, bytes.data(), bytes.size());
+    std::cout << fmt::format("wrote {}: {} tensors, {} parameters\n", out,
+                             classifier::NamedState(*g.net).size(), g.net->NumParameters());
+    return kExitOk;
+  });
+}
+
+}  // namespace dsag::cli
