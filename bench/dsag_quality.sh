@@ -9,7 +9,7 @@
 #
 #   bash bench/dsag_quality.sh [build] [long-epochs] [work-dir]
 set -euo pipefail
-build=${1:-build}
+build=$(cd "${1:-build}" && pwd)
 long=${2:-300}
 work=${3:-$(mktemp -d)}
 here=$(cd "$(dirname "$0")" && pwd)

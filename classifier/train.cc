@@ -216,20 +216,9 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
     LoadedClassifier last = LoadClassifier(last_path);
     // The same data and config, except that a resumed run may go on for
     // more epochs than the interrupted one planned.
-    const auto without_epochs = [](const std::string& yaml) {
-      std::string out;
-      size_t p = 0;
-      while (p < yaml.size()) {
-        size_t q = yaml.find('\n', p);
-        if (q == std::string::npos) q = yaml.size();
-        const std::string line = yaml.substr(p, q - p);
-        if (line.rfind("epochs:", 0) != 0) out += line + "\n";
-        p = q + 1;
-      }
-      return out;
-    };
     if (last.info.dataset_checksum != info.dataset_checksum ||
-        without_epochs(last.info.training.value("config", std::string())) != without_epochs(config_yaml))
+        formats::YamlWithoutKey(last.info.training.value("config", std::string()), "epochs") !=
+            formats::YamlWithoutKey(config_yaml, "epochs"))
       throw core::InputError(SidecarPath(last_path), "training",
                              "--resume: the checkpoint was trained on other data or another config");
     ImportState(*model, ExportState(*last.model), last_path);

@@ -254,4 +254,17 @@ std::string ConfigBinder::Dump() const {
   return std::string(out.c_str()) + "\n";
 }
 
+std::string YamlWithoutKey(const std::string& yaml, const std::string& key) {
+  std::string out;
+  size_t p = 0;
+  while (p < yaml.size()) {
+    size_t q = yaml.find('\n', p);
+    if (q == std::string::npos) q = yaml.size();
+    const std::string line = yaml.substr(p, q - p);
+    if (line.rfind(key + ":", 0) != 0) out += line + "\n";
+    p = q + 1;
+  }
+  return out;
+}
+
 }  // namespace dsag::formats

@@ -55,6 +55,10 @@ class ConfigBinder {
   std::string prefix_;
 };
 
+// `yaml` (a Dump()) without the lines of top-level key `key`: what --resume
+// compares, since a resumed run may go on for more epochs than planned.
+std::string YamlWithoutKey(const std::string& yaml, const std::string& key);
+
 // Edit distance between two keys, used to suggest the closest known key.
 size_t EditDistance(const std::string& a, const std::string& b);
 

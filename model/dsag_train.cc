@@ -75,19 +75,6 @@ Batch MakeBatch(const DsagData& d, const std::vector<int64_t>& items, int classe
   return b;
 }
 
-std::string WithoutKey(const std::string& yaml, const std::string& key) {
-  std::string out;
-  size_t p = 0;
-  while (p < yaml.size()) {
-    size_t q = yaml.find('\n', p);
-    if (q == std::string::npos) q = yaml.size();
-    const std::string line = yaml.substr(p, q - p);
-    if (line.rfind(key + ":", 0) != 0) out += line + "\n";
-    p = q + 1;
-  }
-  return out;
-}
-
 nlohmann::ordered_json LogJson(const std::vector<EpochRow>& log) {
   nlohmann::ordered_json a = nlohmann::ordered_json::array();
   for (const auto& e : log) {
@@ -313,7 +300,8 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       throw core::InputError(last, "", "--resume: no checkpoint of an earlier run in " + r.out_dir);
     LoadedGenerator prev = LoadGenerator(last);
     if (prev.info.dataset_checksum != info.dataset_checksum ||
-        WithoutKey(prev.info.config_yaml, "epochs") != WithoutKey(info.config_yaml, "epochs"))
+        formats::YamlWithoutKey(prev.info.config_yaml, "epochs") !=
+            formats::YamlWithoutKey(info.config_yaml, "epochs"))
       throw core::InputError(classifier::SidecarPath(last), "training",
                              "--resume: the checkpoint was trained on other data or another config");
     classifier::ImportState(*net, classifier::ExportState(*prev.net), last);

@@ -2,7 +2,7 @@
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 if(NOT DSAG_WITH_TORCH)
   # These run commands of dsag-torch, which needs libtorch.
-  list(FILTER _tests EXCLUDE REGEX "(classifier_commands|score_commands|demo|basics)_test\\.cc$")
+  list(FILTER _tests EXCLUDE REGEX "(classifier_commands|score_commands|generator_commands|demo|basics)_test\\.cc$")
 endif()
 foreach(_src ${_tests})
   get_filename_component(_name ${_src} NAME_WE)

@@ -1,0 +1,175 @@
+// dsag train | generate | export-model as a user runs them: outputs opened
+// with h5py and torch.load, and the inputs a user gets wrong.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "formats/dataset.h"
+#include "formats/torch_state_dict.h"
+#include "tests/cli/run_dsag.h"
+#include "tests/cli/tiny_dataset.h"
+
+namespace dsag::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+class GeneratorCommands : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    data_ = dir_->File("tiny.h5");
+    core::Dataset d = TinyDataset(4, 24);
+    for (auto& q : d.sequences) q.splits = {{"cross_subject", q.splits.at("xsub")}};
+    formats::WriteDataset(data_, d);
+    const auto r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "2",
+                            "--set", "batch_size=4", "--out", dir_->File("run"), "--json", "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    report_ = new nlohmann::json(nlohmann::json::parse(r.out));
+  }
+  static void TearDownTestSuite() {
+    delete report_;
+    delete dir_;
+  }
+  static TempDir* dir_;
+  static std::string data_;
+  static nlohmann::json* report_;
+};
+TempDir* GeneratorCommands::dir_ = nullptr;
+std::string GeneratorCommands::data_;
+nlohmann::json* GeneratorCommands::report_ = nullptr;
+
+TEST_F(GeneratorCommands, TrainWritesTheRunFolder) {
+  const auto& j = *report_;
+  EXPECT_EQ(j["epochs"], 2);
+  EXPECT_EQ(j["samples"], 6);  // the xsub training part of 3 classes x 4
+  for (const char* f : {"last.pt", "last.json", "last.optim.pt", "train.csv", "loss.png"})
+    EXPECT_GT(fs::file_size(dir_->File(std::string("run/") + f)), 100u) << f;
+  std::ifstream csv(dir_->File("run/train.csv"));
+  std::string header, row;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("epoch,lr,loss,3d,3d_hand,6d,", 0), 0u) << header;
+  int rows = 0;
+  while (std::getline(csv, row)) ++rows;
+  EXPECT_EQ(rows, 2);
+  // A run folder is not overwritten without --resume, and a test part is refused.
+  auto r = RunDsag({"train", "--data", data_, "--config", "tiny", "--out", dir_->File("run"), "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  r = RunDsag({"train", "--data", data_, "--split", "xsub:test", "--config", "tiny", "--out", dir_->File("t"), "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("never on a test split"), std::string::npos) << r.err;
+  r = RunDsag({"train", "--data", data_, "--config", "nosuch", "--out", dir_->File("t"), "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("ntu_xpose"), std::string::npos) << r.err;
+  r = RunDsag({"train", "--data", data_, "--config", "tiny", "--set", "frames=30", "--out", dir_->File("t"), "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("multiple of 16"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_->File("t/last.pt")));
+  // --resume to more epochs continues the log.
+  r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "1", "--set",
+               "batch_size=4", "--out", dir_->File("run2"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "3", "--set",
+               "batch_size=4", "--out", dir_->File("run2"), "--resume", "--json", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["epochs"], 3);
+  // The same data and config to 3 epochs in one go: the same weights.
+  r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "3", "--set",
+               "batch_size=4", "--out", dir_->File("run3"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto a = formats::ReadTorchStateDict(dir_->File("run2/last.pt"));
+  const auto b = formats::ReadTorchStateDict(dir_->File("run3/last.pt"));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].bytes, b[k].bytes) << a[k].name;
+  // A resume with another config is refused.
+  r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "4", "--set",
+               "batch_size=8", "--out", dir_->File("run2"), "--resume", "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("another config"), std::string::npos) << r.err;
+}
+
+TEST_F(GeneratorCommands, GenerateWritesAGeneratedSetThatScores) {
+  const std::string gen = dir_->File("gen.h5");
+  auto r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", gen, "--like", data_,
+                    "--split", "xsub:test", "--seed", "3", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["sequences"], 6);
+  EXPECT_TRUE(formats::ValidateDataset(gen).ok);
+  std::string out;
+  ASSERT_EQ(RunShell("'" DSAG_PYTHON "' -c \"import h5py, numpy as np; f = h5py.File('" + gen +
+                         "', 'r'); print(f.attrs['source'], len(f['sequences/name']), "
+                         "np.isfinite(f['frames/joints'][:]).all(), "
+                         "sorted(set(f['sequences/num_actors'][:].tolist())))\"",
+                     &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("generated 6 True [1, 2]"), std::string::npos) << out;
+  // Same seed, same sequences.
+  const std::string again = dir_->File("gen2.h5");
+  ASSERT_EQ(RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", again, "--like", data_,
+                     "--split", "xsub:test", "--seed", "3", "-q"})
+                .exit_code,
+            0);
+  const core::Dataset a = formats::ReadDataset(gen), b = formats::ReadDataset(again);
+  ASSERT_EQ(a.sequences.size(), b.sequences.size());
+  for (size_t k = 0; k < a.sequences.size(); ++k)
+    EXPECT_EQ(a.sequences[k].actors[0].joints, b.sequences[k].actors[0].joints);
+  // Per class, a chosen class by source id.
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("g3.h5"),
+               "--per-class", "2", "--classes", "58", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["sequences"], 2);
+  // What a user gets wrong.
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("x.h5")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("--per-class"), std::string::npos) << r.err;
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("run/last.pt"),
+               "--per-class", "1"});
+  EXPECT_EQ(r.exit_code, 1);
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("x.h5"),
+               "--per-class", "1", "--classes", "nosuch"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("nosuch"), std::string::npos) << r.err;
+  r = RunDsag({"generate", "--checkpoint", dir_->File("nothing.pt"), "--out", dir_->File("x.h5"), "--per-class", "1"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("nothing.json"), std::string::npos) << r.err;
+}
+
+TEST_F(GeneratorCommands, ExportedWeightsLoadInPyTorchAndStartARun) {
+  const std::string sd = dir_->File("sd.pt");
+  ASSERT_EQ(RunDsag({"export-model", dir_->File("run/last.pt"), "--out", sd, "-q"}).exit_code, 0);
+  std::string out;
+  ASSERT_EQ(RunShell("'" DSAG_PYTHON "' -c \"import torch; sd = torch.load('" + sd +
+                         "'); print(len(sd), sd['z_pre'].shape[1])\"",
+                     &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("835 6"), std::string::npos) << out;  // K = 3 classes: 2K rows
+  // --init-from with 0 epochs writes those weights back unchanged.
+  const auto r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "0",
+                          "--init-from", sd, "--out", dir_->File("init"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto a = formats::ReadTorchStateDict(sd), b = formats::ReadTorchStateDict(dir_->File("init/last.pt"));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].bytes, b[k].bytes) << a[k].name;
+  // A state_dict of another shape is refused, naming the tensor.
+  const auto bad = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--set", "latent=32",
+                            "--epochs", "0", "--init-from", sd, "--out", dir_->File("bad"), "-q"});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("misshapen"), std::string::npos) << bad.err;
+}
+
+TEST(GeneratorCommandsPlain, PrintModelSizesThePaperNetwork) {
+  const auto r = RunDsag({"train", "--config", "ntu_xpose", "--print-model", "--num-classes", "120", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["parameters"], 3559505);
+  EXPECT_EQ(j["state_dict_entries"], 835);
+  EXPECT_EQ(j["feature"], 768);
+}
+
+}  // namespace
+}  // namespace dsag::testing
