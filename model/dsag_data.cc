@@ -61,6 +61,7 @@ DsagData MakeDsagData(const std::vector<core::Sequence>& sequences, const core::
   d.wrist.resize(n * T * P * 6);
   d.duration.resize(n * T);
   d.viewpoint.resize(n * 6);
+  d.start_root.resize(n * 3);
   d.label.resize(n);
   d.length.resize(n);
   d.leg.resize(n);
@@ -117,6 +118,7 @@ DsagData MakeDsagData(const std::vector<core::Sequence>& sequences, const core::
     const std::vector<float> curve = DurationCurve(L, T);
     std::copy(curve.begin(), curve.end(), d.duration.begin() + i * T);
     std::copy(actor(0).rotations_6d.begin(), actor(0).rotations_6d.begin() + 6, d.viewpoint.begin() + i * 6);
+    std::copy(root0, root0 + 3, d.start_root.begin() + i * 3);
   }
   return d;
 }

@@ -39,6 +39,7 @@ struct DsagData {
   std::vector<float> wrist;      // n·T·P·2·3
   std::vector<float> duration;   // n·T
   std::vector<float> viewpoint;  // n·6
+  std::vector<float> start_root; // n·3: actor 1's root translation at the first frame
   std::vector<int> label;        // n
   std::vector<int> length;       // n, steps (1..T)
   std::vector<uint8_t> leg;      // n, 1 for the config's leg classes

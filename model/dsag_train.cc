@@ -150,6 +150,7 @@ nlohmann::ordered_json ToJson(const GeneratorInfo& info) {
   j["fps"] = info.fps;
   j["rest_offsets"] = info.rest_offsets;
   j["viewpoints"] = info.viewpoints;
+  j["start_roots"] = info.start_roots;
   j["viewpoint_labels"] = info.viewpoint_labels;
   j["training"] = info.training;
   j["results"] = info.results;
@@ -191,6 +192,11 @@ GeneratorInfo GeneratorInfoFromJson(const nlohmann::json& j, const std::string& 
     info.viewpoint_labels = field("viewpoint_labels").get<std::vector<int>>();
     if (info.viewpoints.size() != info.viewpoint_labels.size() * 6)
       throw core::InputError(source, "viewpoints", "expected 6 values per viewpoint label");
+    info.start_roots = field("start_roots").get<std::vector<float>>();
+    if (info.start_roots.size() != info.viewpoint_labels.size() * 3)
+      throw core::InputError(source, "start_roots", "expected 3 values per viewpoint label");
+    for (float v : info.start_roots)
+      if (!std::isfinite(v)) throw core::InputError(source, "start_roots", "holds a NaN or infinity");
     for (int l : info.viewpoint_labels)
       if (l < 0 || l >= static_cast<int>(info.class_names.size()))
         throw core::InputError(source, "viewpoint_labels", "a label outside the class table");
@@ -276,6 +282,8 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       const int64_t i = v[k * v.size() / take];
       info.viewpoints.insert(info.viewpoints.end(), data.viewpoint.begin() + i * 6,
                              data.viewpoint.begin() + i * 6 + 6);
+      info.start_roots.insert(info.start_roots.end(), data.start_root.begin() + i * 3,
+                              data.start_root.begin() + i * 3 + 3);
       info.viewpoint_labels.push_back(cl);
     }
   }
@@ -417,6 +425,7 @@ std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateReq
       if (l < 0 || l >= C) throw core::UsageError("a label outside the generator's " + std::to_string(C) + " classes");
     torch::Tensor y = torch::zeros({B, C});
     torch::Tensor vp = torch::zeros({B, 6});
+    std::vector<float> start(static_cast<size_t>(B) * 3, 0.f);
     for (int64_t k = 0; k < B; ++k) {
       y[k][labels[k]] = 1.0f;
       const auto& v = views[labels[k]];
@@ -426,6 +435,7 @@ std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateReq
       } else {
         const int pick = v[std::uniform_int_distribution<size_t>(0, v.size() - 1)(rng)];
         vp[k] = FloatTensor(info.viewpoints.data() + 6 * pick, {6});
+        std::copy(info.start_roots.begin() + 3 * pick, info.start_roots.begin() + 3 * pick + 3, start.begin() + 3 * k);
       }
     }
     const torch::Tensor z = net->SamplePrior(torch::tensor(labels, torch::kInt64));
@@ -451,7 +461,7 @@ std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateReq
           std::memcpy(a.rotations_6d.data() + static_cast<size_t>(t) * J * 6,
                       rot + (static_cast<size_t>(t) * P + p) * J * 6, J * 6 * sizeof(float));
           for (int d = 0; d < 3; ++d)
-            a.root[3 * t + d] = rt[t * 3 * P + d] + (p > 0 ? rt[t * 3 * P + 3 * p + d] : 0.f);
+            a.root[3 * t + d] = start[3 * k + d] + rt[t * 3 * P + d] + (p > 0 ? rt[t * 3 * P + 3 * p + d] : 0.f);
         }
         a.rest_offsets.assign(info.rest_offsets.begin() + static_cast<size_t>(p) * J * 3,
                               info.rest_offsets.begin() + static_cast<size_t>(p + 1) * J * 3);

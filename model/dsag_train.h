@@ -30,6 +30,7 @@ struct GeneratorInfo {
   std::vector<int> class_actors;    // actors of each class's training sequences (1 or 2)
   std::vector<float> rest_offsets;  // P·J·3: the training sequences' mean rest skeleton per slot
   std::vector<float> viewpoints;    // k·6: training viewpoints, sampled per class
+  std::vector<float> start_roots;   // k·3: actor 1's first root translation of each
   std::vector<int> viewpoint_labels;
   double fps = 30;                  // the dataset's frame rate (steps are fps / stride)
   nlohmann::ordered_json training = nlohmann::ordered_json::object();
@@ -94,7 +95,8 @@ struct GenerateRequest {
 };
 
 // Samples one sequence per label: a latent code from the prior, a training
-// viewpoint of the class, decoding; the length from the duration curve;
+// sequence's viewpoint and starting root position (the data's frame: the
+// trajectory is decoded relative to it), decoding; the length from the duration curve;
 // bicubic resampling from steps back to the dataset's frame rate
 // (length · stride frames); FK with the stored rest skeleton. The same seed
 // gives the same sequences. Names are "gen<index>_<class source id>".

@@ -382,6 +382,19 @@ TEST(DsagGenerate, SameSeedSameSamplesAndLengthsFromTheCurve) {
     EXPECT_EQ(a[k].actors.size(), k < 2 ? 1u : 2u);
     EXPECT_EQ(a[k].label, req.labels[k]);
   }
+  // Generated trajectories start where a training sequence of the class
+  // started (the data's frame), not at the origin.
+  ASSERT_EQ(g.info.start_roots.size(), g.info.viewpoint_labels.size() * 3);
+  for (size_t k = 0; k < a.size(); ++k) {
+    double best = 1e9;
+    for (size_t v = 0; v < g.info.viewpoint_labels.size(); ++v) {
+      if (g.info.viewpoint_labels[v] != a[k].label) continue;
+      double d = 0;
+      for (int c = 0; c < 3; ++c) d += std::pow(a[k].actors[0].root[c] - g.info.start_roots[3 * v + c], 2);
+      best = std::min(best, std::sqrt(d));
+    }
+    EXPECT_LT(best, 0.5) << k;
+  }
   req.seed = 6;
   const auto c = Generate(g, req);
   EXPECT_NE(a[0].actors[0].joints, c[0].actors[0].joints);
