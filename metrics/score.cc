@@ -336,8 +336,9 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
   if (whole && o.repeats > 1)
     result.notes.push_back(
         "the generated set holds exactly the samples drawn per class: replications differ only "
-        "through the MMD's real draws and the diversity/multimodality draws (`dsag generate "
-        "--replications R` writes independent sets for the reference protocol)");
+        "through the MMD's real draws and the diversity/multimodality draws (for independent "
+        "draws, generate more per class than are drawn, e.g. `dsag generate --per-class` above "
+        "the preset's count)");
   if (!features)
     result.notes.push_back(
         "no classifier: MMD-A and MMD-S only (FID, diversity, multimodality and accuracy need "
