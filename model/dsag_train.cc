@@ -42,16 +42,13 @@ torch::Tensor Gather(const std::vector<float>& a, size_t row, const std::vector<
   return t;
 }
 
-struct Batch {
-  DsagInput in;
-  DsagTarget target;
-};
+}  // namespace
 
-Batch MakeBatch(const DsagData& d, const std::vector<int64_t>& items, int classes,
-                const std::vector<int>& parents) {
+TrainingBatch MakeTrainingBatch(const DsagData& d, const std::vector<int64_t>& items, int classes,
+                                const std::vector<int>& parents) {
   const int64_t B = static_cast<int64_t>(items.size()), T = d.frames, P = d.actors, J = d.joints;
   const int64_t Jb = static_cast<int64_t>(d.layout.body.size()), Jh = static_cast<int64_t>(d.layout.hand.size());
-  Batch b;
+  TrainingBatch b;
   b.in.body = Gather(d.body, T * P * Jb * 6, items, {B, T, P * Jb * 6});
   if (Jh > 0) b.in.hand = Gather(d.hand, T * P * Jh * 6, items, {B, T, P * Jh * 6});
   b.in.root = Gather(d.root, T * 3 * P, items, {B, T, 3 * P});
@@ -74,6 +71,8 @@ Batch MakeBatch(const DsagData& d, const std::vector<int64_t>& items, int classe
   b.target.joints = JointsFromRotations(full, b.target.offsets, parents);
   return b;
 }
+
+namespace {
 
 nlohmann::ordered_json LogJson(const std::vector<EpochRow>& log) {
   nlohmann::ordered_json a = nlohmann::ordered_json::array();
@@ -359,7 +358,7 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       const int64_t lo = k * B, hi = std::min<int64_t>(data.n, lo + B);
       if (hi - lo < 2) break;  // batch norm needs two samples
       const std::vector<int64_t> items(order.begin() + lo, order.begin() + hi);
-      const Batch batch = MakeBatch(data, items, C, r.skeleton.parents);
+      const TrainingBatch batch = MakeTrainingBatch(data, items, C, r.skeleton.parents);
       optimizer.zero_grad();
       const DsagOutput out = net->Forward(batch.in);
       const DsagLoss loss = ComputeLoss(c, batch.in, out, batch.target, r.skeleton.parents,

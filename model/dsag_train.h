@@ -56,6 +56,17 @@ LoadedGenerator LoadGenerator(const std::string& path);
 // A fresh network from libtorch's generator (seed it first).
 DsagNet MakeGenerator(const GeneratorInfo& info);
 
+// One training batch: sequences `items` of `data` as the network reads them
+// (one-hot labels of `classes`), with the targets (root-relative joints by FK
+// of the true rotations, rest offsets, step mask, leg flags).
+struct TrainingBatch {
+  DsagInput in;
+  DsagTarget target;
+};
+struct DsagData;
+TrainingBatch MakeTrainingBatch(const DsagData& data, const std::vector<int64_t>& items, int classes,
+                                const std::vector<int>& parents);
+
 struct TrainRequest {
   std::vector<core::Sequence> sequences;  // the training part, with rotations
   core::Skeleton skeleton;

@@ -232,37 +232,13 @@ struct Fixture {
   }
 };
 
-// A fixed batch of every sequence, with its targets.
+// A fixed batch of every sequence, with its targets, the posterior's noise 0.
 std::pair<DsagInput, DsagTarget> FixedBatch(const Fixture& f) {
-  const DsagData& x = f.x;
-  const int64_t B = x.n, T = x.frames, P = x.actors, J = x.joints;
-  const int64_t Jb = static_cast<int64_t>(x.layout.body.size()), Jh = static_cast<int64_t>(x.layout.hand.size());
-  const auto t = [](const std::vector<float>& v, std::vector<int64_t> shape) {
-    return torch::from_blob(const_cast<float*>(v.data()), shape, torch::kFloat32).clone();
-  };
-  DsagInput in;
-  in.body = t(x.body, {B, T, P * Jb * 6});
-  if (Jh) in.hand = t(x.hand, {B, T, P * Jh * 6});
-  in.root = t(x.root, {B, T, 3 * P});
-  in.wrist = t(x.wrist, {B, T, 6 * P});
-  in.duration = t(x.duration, {B, T, 1});
-  in.viewpoint = t(x.viewpoint, {B, 6});
-  in.label = torch::zeros({B, 3});
-  DsagTarget g;
-  g.mask = torch::zeros({B, T});
-  g.leg = torch::zeros({B});
-  for (int64_t k = 0; k < B; ++k) {
-    in.label[k][x.label[k]] = 1;
-    g.mask[k].narrow(0, 0, x.length[k]).fill_(1);
-  }
-  in.noise = torch::zeros({B, f.shape.latent});
-  g.offsets = t(x.offsets, {B, P, J, 3});
-  torch::NoGradGuard ng;
-  g.joints = JointsFromRotations(
-      StreamsToSkeleton(in.body.reshape({B, T, P, Jb, 6}), Jh ? in.hand.reshape({B, T, P, Jh, 6}) : torch::Tensor(),
-                        x.layout.body, x.layout.hand),
-      g.offsets, f.data.skeleton.parents);
-  return {in, g};
+  std::vector<int64_t> items(f.x.n);
+  for (int64_t k = 0; k < f.x.n; ++k) items[k] = k;
+  TrainingBatch b = MakeTrainingBatch(f.x, items, 3, f.data.skeleton.parents);
+  b.in.noise = torch::zeros({f.x.n, f.shape.latent});
+  return {b.in, b.target};
 }
 
 double Step(DsagNet& net, torch::optim::Optimizer& opt, const Fixture& f, const DsagInput& in,
