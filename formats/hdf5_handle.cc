@@ -289,6 +289,11 @@ std::unique_lock<std::recursive_mutex> Lock() {
   static bool initialised = false;
   if (!initialised) {
     initialised = true;
+    // No library shutdown at exit: after a close that failed (a full disk
+    // fails the flush) HDF5 keeps the half-closed file and its exit handler
+    // crashed flushing it again (exit 139 instead of the error's exit 1).
+    // The process is ending; the OS frees what the handler would.
+    H5dont_atexit();
     H5open();
     // Failures become exceptions with the stack's text; nothing is printed.
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
