@@ -8,6 +8,7 @@ dsag_library(core
     resample.cc
     logging.cc
     version.cc
+    file_io.cc
   DEPS
     Eigen3::Eigen TBB::tbb spdlog::spdlog fmt::fmt)
 # Only version.cc sees the revision, so a new commit recompiles one file.

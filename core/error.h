@@ -5,6 +5,7 @@
 // code 1 and anything else to exit code 2 (see cli/).
 #pragma once
 
+#include <cerrno>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
@@ -38,6 +39,39 @@ class InputError : public std::runtime_error {
 class UsageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// The environment failed, not the input: a full disk, a quota, an I/O error,
+// a read-only filesystem. Commands exit 2 with the message; prep never turns
+// one into a reject (the video is redone by --resume once space is freed).
+class EnvironmentError : public std::runtime_error {
+ public:
+  EnvironmentError(std::string path, int error_number, const std::string& doing)
+      : std::runtime_error(path + ": " + Describe(error_number) + " (" + doing + ")"),
+        path_(std::move(path)),
+        error_number_(error_number) {}
+
+  const std::string& path() const { return path_; }
+  int error_number() const { return error_number_; }
+
+  // ENOSPC, EDQUOT, EIO, EROFS, EFBIG: failures of the machine, not the data.
+  static bool IsEnvironmentErrno(int e) {
+    return e == ENOSPC || e == EDQUOT || e == EIO || e == EROFS || e == EFBIG;
+  }
+  static std::string Describe(int e) {
+    switch (e) {
+      case ENOSPC: return "no space left on device";
+      case EDQUOT: return "disk quota exceeded";
+      case EIO: return "input/output error";
+      case EROFS: return "read-only file system";
+      case EFBIG: return "file too large for this file system";
+      default: return "system error " + std::to_string(e);
+    }
+  }
+
+ private:
+  std::string path_;
+  int error_number_;
 };
 
 // Renders text or bytes read from a file for an error message: quoted,

@@ -1,5 +1,7 @@
 #include "core/version.h"
 
+#include "core/text.h"
+
 #include <cstdlib>
 #include <ctime>
 
@@ -25,11 +27,12 @@ std::string UtcNow() {
 Provenance MakeProvenance(const std::string& source, const std::string& command_line,
                           const std::string& config_yaml) {
   Provenance p;
-  p.source = source;
   p.dsag_version = Version();
   p.git_sha = GitSha();
-  p.command_line = command_line;
-  p.config_yaml = config_yaml;
+  // Arguments and paths are any bytes; the file's attributes are UTF-8.
+  p.source = EscapeInvalidUtf8(source);
+  p.command_line = EscapeInvalidUtf8(command_line);
+  p.config_yaml = EscapeInvalidUtf8(config_yaml);
   p.created_utc = UtcNow();
   return p;
 }

@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/file_io.h"
 #include "formats/zip.h"
 
 namespace dsag::formats {
@@ -116,10 +117,7 @@ NpyArray ReadNpzMember(const std::string& path, const std::string& key);
 
 // Reads a whole file into memory; throws InputError when it cannot.
 std::vector<uint8_t> ReadFileBytes(const std::string& path);
-// Writes bytes to `path` atomically: a temp file in the same folder, then rename.
-void WriteFileAtomic(const std::string& path, const uint8_t* bytes, size_t size);
-inline void WriteFileAtomic(const std::string& path, const std::string& text) {
-  WriteFileAtomic(path, reinterpret_cast<const uint8_t*>(text.data()), text.size());
-}
+// Atomic writes (core/file_io.h), here too for the writers of this folder.
+using core::WriteFileAtomic;
 
 }  // namespace dsag::formats
