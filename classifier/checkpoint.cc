@@ -200,6 +200,12 @@ void ImportState(torch::nn::Module& module, const std::vector<formats::TorchTens
   }
 }
 
+void SaveOptimizerAtomic(const torch::optim::Optimizer& optimizer, const std::string& path) {
+  std::ostringstream bytes;
+  torch::save(optimizer, bytes);
+  formats::WriteFileAtomic(path, bytes.str());
+}
+
 void SaveClassifier(const std::string& path, CtrGcnImpl& model, const ClassifierInfo& info) {
   const std::vector<uint8_t> bytes = formats::SerializeTorchStateDict(ExportState(model));
   formats::WriteFileAtomic(path, bytes.data(), bytes.size());

@@ -36,6 +36,10 @@ struct ClassifierInfo {
 // "clf.json" for "clf.pt" (the extension replaced), "clf.json" for "clf".
 std::string SidecarPath(const std::string& weights_path);
 
+// torch::save of an optimiser's state through formats::WriteFileAtomic, so a
+// full disk is an EnvironmentError and never leaves a half file.
+void SaveOptimizerAtomic(const torch::optim::Optimizer& optimizer, const std::string& path);
+
 // "run/clf" for "run/clf.pt": the prefix of a training run's other files
 // (clf.last.pt, clf.log.csv, clf.curves.png).
 std::string RunStem(const std::string& weights_path);

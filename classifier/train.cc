@@ -241,9 +241,7 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
                  {"log", LogJson(summary.log)}};
     SaveClassifier(path, *model, i);
     if (with_optimizer) {
-      const std::string tmp = optim_path + ".tmp";
-      torch::save(optimizer, tmp);
-      std::filesystem::rename(tmp, optim_path);
+      SaveOptimizerAtomic(optimizer, optim_path);
     }
   };
   if (o.epochs == 0) {

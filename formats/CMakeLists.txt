@@ -12,6 +12,7 @@ dsag_library(formats
     config.cc
     pickle_writer.cc
     pickle_reader.cc
+    input_limits.cc
   DEPS
     dsag_core ZLIB::ZLIB ${HDF5_C_LIBRARIES} yaml-cpp)
 target_include_directories(dsag_formats SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})

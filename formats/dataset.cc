@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "formats/hdf5_handle.h"
 
 namespace dsag::formats {
@@ -88,9 +89,11 @@ class TempFile {
 void Sync(const std::string& path, const std::string& target) {
   const int fd = ::open(path.c_str(), O_RDONLY);
   if (fd < 0 || ::fsync(fd) != 0) {
-    const std::string reason = std::strerror(errno);
+    const int err = errno;
     if (fd >= 0) ::close(fd);
-    throw core::InputError(target, "", "cannot sync " + path + ": " + reason);
+    if (core::EnvironmentError::IsEnvironmentErrno(err))
+      throw core::EnvironmentError(target, err, "syncing " + path);
+    throw core::InputError(target, "", "cannot sync " + path + ": " + std::strerror(err));
   }
   ::close(fd);
 }
@@ -114,8 +117,20 @@ void CheckWritable(const std::string& path, const core::Dataset& d) {
   if (reference.names != d.skeleton.names || reference.parents != d.skeleton.parents)
     fail("skeleton", "names or parents differ from topology " + d.skeleton.Id());
   if (d.provenance.source.empty()) fail("provenance.source", "is empty");
+  auto utf8 = [&](const std::string& field, const std::string& text) {
+    if (!core::IsValidUtf8(text))
+      fail(field, core::QuoteForError(text) +
+                      " is not valid UTF-8 (core::EscapeInvalidUtf8 makes it so)");
+  };
+  for (const auto& c : d.class_names) utf8("classes", c);
+  for (const auto& r : d.rejects) {
+    utf8("rejects", r.name);
+    utf8("rejects", r.reason);
+    utf8("rejects", r.detail);
+  }
   std::set<std::string> names;
   for (const auto& s : d.sequences) {
+    utf8("sequences", s.name);
     if (s.name.empty()) fail("sequences", "a sequence has an empty name");
     if (!names.insert(s.name).second) fail("sequences", "name " + Quote(s.name) + " repeats");
     for (const auto& [split, value] : s.splits) {
@@ -368,6 +383,10 @@ class Loader {
   bool StringAttribute(const std::string& object, const std::string& name, std::string* out) {
     try {
       *out = file_.StringAttribute(object, name);
+      if (!core::IsValidUtf8(*out)) {
+        Add(object, "attribute '" + name + "' " + core::QuoteForError(*out) + " is not valid UTF-8");
+        return false;
+      }
       return true;
     } catch (const core::InputError& e) {
       Add(object, MessageOf(e));
@@ -429,7 +448,15 @@ class Loader {
   std::optional<std::vector<std::string>> ReadStrings(const std::optional<h5::Array>& array) {
     if (!array) return std::nullopt;
     try {
-      return array->ReadStrings();
+      std::vector<std::string> strings = array->ReadStrings();
+      // h5py's .asstr() and JSON need UTF-8; the writer stores nothing else.
+      for (size_t i = 0; i < strings.size(); ++i)
+        if (!core::IsValidUtf8(strings[i])) {
+          Add(array->path(), "entry " + std::to_string(i) + " " + core::QuoteForError(strings[i]) +
+                                 " is not valid UTF-8");
+          break;
+        }
+      return strings;
     } catch (const core::InputError& e) {
       Add(array->path(), MessageOf(e));
       return std::nullopt;

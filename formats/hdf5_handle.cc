@@ -295,17 +295,30 @@ std::unique_lock<std::recursive_mutex> Lock() {
     // The process is ending; the OS frees what the handler would.
     H5dont_atexit();
     H5open();
-    // Failures become exceptions with the stack's text; nothing is printed.
+  }
+  // Failures become exceptions with the stack's text; nothing is printed.
+  // A thread-safe HDF5 keeps this setting per thread, so every thread that
+  // calls in (the TBB workers of prep) turns printing off for itself.
+  thread_local bool quiet = false;
+  if (!quiet) {
+    quiet = true;
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   }
   return lock;
 }
 
-std::string TakeErrorStack() {
-  auto lock = Lock();
-  std::vector<std::string> entries;
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, CollectError, &entries);
-  H5Eclear2(H5E_DEFAULT);
+namespace {
+// The errno a file driver recorded in its message ("..., errno = 28, error
+// message = 'No space left on device', ..."), or 0.
+int ErrnoOf(const std::vector<std::string>& entries) {
+  for (const std::string& e : entries) {
+    const size_t at = e.find("errno = ");
+    if (at != std::string::npos) return std::atoi(e.c_str() + at + 8);
+  }
+  return 0;
+}
+
+std::string JoinStack(const std::vector<std::string>& entries) {
   if (entries.empty()) return "no HDF5 error detail";
   std::string out;
   const size_t shown = std::min<size_t>(entries.size(), 4);
@@ -316,8 +329,41 @@ std::string TakeErrorStack() {
   return out;
 }
 
+std::vector<std::string> TakeEntries() {
+  auto lock = Lock();
+  std::vector<std::string> entries;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, CollectError, &entries);
+  H5Eclear2(H5E_DEFAULT);
+  return entries;
+}
+}  // namespace
+
+std::string TakeErrorStack() { return JoinStack(TakeEntries()); }
+
+bool StackHasChecksumError() {
+  for (const std::string& e : TakeEntries())
+    if (e.find("checksum") != std::string::npos) return true;
+  return false;
+}
+
+void ThrowIfDamaged(const std::string& source, const std::string& object) {
+  if (StackHasChecksumError())
+    throw core::InputError(source, object,
+                           "incorrect metadata checksum: the file is damaged (its object "
+                           "headers fail HDF5's checks; restore it from a copy)");
+}
+
 void Fail(const std::string& source, const std::string& object, const std::string& what) {
-  throw core::InputError(source, object, what + ": " + TakeErrorStack());
+  const std::vector<std::string> entries = TakeEntries();
+  // A full disk or an I/O error is the machine's failure, not the file's.
+  if (const int e = ErrnoOf(entries); core::EnvironmentError::IsEnvironmentErrno(e))
+    throw core::EnvironmentError(source, e, what);
+  for (const std::string& entry : entries)
+    if (entry.find("checksum") != std::string::npos)
+      throw core::InputError(source, object,
+                             what + ": incorrect metadata checksum (the file is damaged): " +
+                                 JoinStack(entries));
+  throw core::InputError(source, object, what + ": " + JoinStack(entries));
 }
 
 // ---------------------------------------------------------------- File
@@ -490,7 +536,9 @@ ObjectKind File::Kind(const std::string& object) const {
   std::string prefix;
   for (const auto& part : SplitPath(object)) {
     prefix += "/" + part;
-    if (H5Lexists(id(), prefix.c_str(), H5P_DEFAULT) <= 0) {
+    const htri_t exists = H5Lexists(id(), prefix.c_str(), H5P_DEFAULT);
+    if (exists < 0) ThrowIfDamaged(source_, prefix);
+    if (exists <= 0) {
       H5Eclear2(H5E_DEFAULT);
       return ObjectKind::kMissing;
     }
@@ -504,7 +552,7 @@ ObjectKind File::Kind(const std::string& object) const {
   }
   const hid_t obj = H5Oopen(id(), prefix.empty() ? "/" : prefix.c_str(), H5P_DEFAULT);
   if (obj < 0) {
-    H5Eclear2(H5E_DEFAULT);
+    ThrowIfDamaged(source_, prefix.empty() ? "/" : prefix);
     return ObjectKind::kOther;
   }
   const H5I_type_t type = H5Iget_type(obj);
@@ -560,6 +608,7 @@ bool File::HasAttribute(const std::string& object, const std::string& name) cons
   auto lock = Lock();
   if (Kind(object) == ObjectKind::kMissing) return false;
   const htri_t exists = H5Aexists_by_name(id(), object.c_str(), name.c_str(), H5P_DEFAULT);
+  if (exists < 0) ThrowIfDamaged(source_, object);
   H5Eclear2(H5E_DEFAULT);
   return exists > 0;
 }

@@ -82,8 +82,16 @@ using AttrId = Handle<H5Aclose>;
 // The messages of HDF5's current error stack, innermost first, joined by
 // "; " (at most a few entries), and clears the stack. Call with Lock() held.
 std::string TakeErrorStack();
+// Takes the stack; whether a metadata checksum failed in it.
+bool StackHasChecksumError();
+// Takes the stack; InputError "incorrect metadata checksum" naming `object`
+// when a checksum failed in it (a lookup that failed on a damaged header
+// must not read as "missing").
+void ThrowIfDamaged(const std::string& source, const std::string& object);
 
-// Throws InputError(source, object, what + ": " + TakeErrorStack()).
+// Throws InputError(source, object, what + ": " + TakeErrorStack()); an
+// EnvironmentError when the stack holds a driver's ENOSPC, EDQUOT, EIO, EROFS
+// or EFBIG; a damaged object's checksum failure is named as such.
 [[noreturn]] void Fail(const std::string& source, const std::string& object,
                        const std::string& what);
 

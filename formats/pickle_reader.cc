@@ -1,5 +1,7 @@
 #include "formats/pickle_reader.h"
 
+#include "formats/input_limits.h"
+
 #include <zlib.h>
 
 #include <algorithm>
@@ -1677,22 +1679,25 @@ std::vector<uint8_t> Inflate(const uint8_t* bytes, size_t size, int window_bits,
   z_stream zs{};
   if (inflateInit2(&zs, window_bits) != Z_OK) throw std::bad_alloc();
   std::vector<uint8_t> out;
+  // The cap: the option's, and no more than a stream of this size can
+  // plausibly hold (formats/input_limits.h).
+  const uint64_t cap = std::min<uint64_t>(options.max_decompressed_bytes, MaxInflatedBytes(size));
   // A guess at the ratio; the loop grows the buffer up to the cap.
-  const uint64_t guess = std::min<uint64_t>(options.max_decompressed_bytes,
-                                            std::max<uint64_t>(uint64_t{2} * size, 1 << 16));
+  const uint64_t guess = std::min<uint64_t>(cap, std::max<uint64_t>(uint64_t{2} * size, 1 << 16));
   out.resize(static_cast<size_t>(guess));
   size_t in_pos = 0, out_pos = 0;
   int ret = Z_OK;
   std::string error;
   while (ret != Z_STREAM_END) {
     if (out_pos == out.size()) {
-      if (out.size() >= options.max_decompressed_bytes) {
-        error = "inflates to more than " + std::to_string(options.max_decompressed_bytes) +
-                " bytes (PickleReadOptions::max_decompressed_bytes)";
+      if (out.size() >= cap) {
+        error = cap < options.max_decompressed_bytes
+                    ? CheckInflatedSize(size, out.size() + 1)
+                    : "inflates to more than " + std::to_string(options.max_decompressed_bytes) +
+                          " bytes (PickleReadOptions::max_decompressed_bytes)";
         break;
       }
-      out.resize(static_cast<size_t>(
-          std::min<uint64_t>(options.max_decompressed_bytes, uint64_t{2} * out.size())));
+      out.resize(static_cast<size_t>(std::min<uint64_t>(cap, uint64_t{2} * out.size())));
     }
     const size_t in_chunk = std::min<size_t>(size - in_pos, 1u << 30);
     const size_t out_chunk = std::min<size_t>(out.size() - out_pos, 1u << 30);

@@ -1,5 +1,7 @@
 #include "formats/zip.h"
 
+#include "formats/input_limits.h"
+
 #include <zlib.h>
 
 #include <algorithm>
@@ -285,6 +287,11 @@ void ZipReader::ReadCentralDirectory() {
                        "declares " + std::to_string(entry.uncompressed_size) + " bytes from " +
                            std::to_string(entry.compressed_size) +
                            " compressed: beyond deflate's 1032:1 limit");
+    }
+    if (entry.method == kZipDeflated) {
+      const std::string implausible =
+          CheckInflatedSize(entry.compressed_size, entry.uncompressed_size);
+      if (!implausible.empty()) throw InputError(source_, member_field, implausible);
     }
 
     // The local header: only its name and extra lengths are used, since NumPy

@@ -324,9 +324,7 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
     info.results = {{"epochs_done", static_cast<int>(result.log.size())}, {"log", LogJson(result.log)}};
     net->eval();
     SaveGenerator(last, *net, info);
-    const std::string tmp = optim + ".tmp";
-    torch::save(optimizer, tmp);
-    fs::rename(tmp, optim);
+    classifier::SaveOptimizerAtomic(optimizer, optim);
     WriteTrainCsv((dir / "train.csv").string(), result.log);
   };
   if (c.epochs == 0 || start == c.epochs) {

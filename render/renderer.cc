@@ -12,6 +12,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/file_io.h"
 
 namespace dsag::render {
 namespace {
@@ -348,19 +349,17 @@ void CommitTemp(const std::string& tmp, const std::string& path) {
 }  // namespace
 
 void WriteImage(const std::string& path, const cv::Mat& image) {
-  const std::string tmp = TempBeside(path);
+  // Encoded in memory, then one atomic write: a full disk is an
+  // EnvironmentError and never leaves a half picture.
+  std::vector<uint8_t> bytes;
   bool ok = false;
   try {
-    ok = cv::imwrite(tmp, image);
-  } catch (const cv::Exception& e) {
+    ok = cv::imencode(std::filesystem::path(path).extension().string(), image, bytes);
+  } catch (const cv::Exception&) {
     ok = false;
   }
-  if (!ok) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw core::InputError(path, "", "cannot write image (unknown extension or unwritable folder)");
-  }
-  CommitTemp(tmp, path);
+  if (!ok) throw core::InputError(path, "", "cannot encode an image of this extension (.png, .jpg)");
+  core::WriteFileAtomic(path, bytes.data(), bytes.size());
 }
 
 void WriteVideo(const std::string& path, const std::vector<const SequenceRenderer*>& renderers,
@@ -373,14 +372,39 @@ void WriteVideo(const std::string& path, const std::vector<const SequenceRendere
   const cv::Mat first = SideBySide(parts);
   const std::string tmp = TempBeside(path);
   cv::VideoWriter writer(tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, first.size());
-  if (!writer.isOpened())
+  if (!writer.isOpened()) {
+    std::error_code ec;
+    const std::filesystem::space_info space =
+        std::filesystem::space(std::filesystem::absolute(path).parent_path(), ec);
+    if (!ec && space.available < (uint64_t{1} << 20))
+      throw core::EnvironmentError(path, ENOSPC, "opening the video encoder");
     throw core::InputError(path, "", "cannot open an MP4 encoder for this file (mp4v)");
+  }
   for (int t = 0; t < frames; ++t) {
     for (size_t i = 0; i < renderers.size(); ++i)
       renderers[i]->RenderFrame(std::min(t, renderers[i]->num_frames() - 1), &parts[i]);
     writer.write(SideBySide(parts));
   }
   writer.release();
+  // The encoder reports no write error: a full disk shows as a short file.
+  // Read it back; a video short of frames is never moved into place.
+  const auto fail = [&](const std::string& what) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    const std::filesystem::space_info space =
+        std::filesystem::space(std::filesystem::absolute(path).parent_path(), ec);
+    if (!ec && space.available < (uint64_t{1} << 20))
+      throw core::EnvironmentError(path, ENOSPC, "writing the video");
+    throw core::InputError(path, "", what);
+  };
+  {
+    cv::VideoCapture check(tmp);
+    if (!check.isOpened()) fail("the video written cannot be read back");
+    const double count = check.get(cv::CAP_PROP_FRAME_COUNT);
+    if (count + 0.5 < frames)
+      fail("the video written has " + std::to_string(static_cast<int>(count)) + " of " +
+           std::to_string(frames) + " frames");
+  }
   CommitTemp(tmp, path);
 }
 
