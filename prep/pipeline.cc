@@ -11,12 +11,14 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/text.h"
 #include "core/kinematics.h"
 #include "core/rest_template.h"
 #include "core/rotation.h"
@@ -53,8 +55,11 @@ std::string Fixed(double v, int digits = 1) {
   return s.str();
 }
 
-core::Reject MakeReject(std::string name, std::string reason, std::string detail) {
-  return core::Reject{std::move(name), std::move(reason), std::move(detail)};
+// Names and details quote folder names and paths, which are any bytes: the
+// file holds them as UTF-8 (core::EscapeInvalidUtf8).
+core::Reject MakeReject(const std::string& name, std::string reason, const std::string& detail) {
+  return core::Reject{core::EscapeInvalidUtf8(name), std::move(reason),
+                      core::EscapeInvalidUtf8(detail)};
 }
 
 // The output frame: camera axes turned 180 degrees about x (+y up).
@@ -345,8 +350,21 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
   if (input.shard_count < 1 || input.shard_index < 1 || input.shard_index > input.shard_count)
     throw UsageError("prep: --shard K/N needs 1 <= K <= N");
   std::set<std::string> folders;
+  // Links that cannot be followed (a loop, a missing target): each becomes a
+  // reject row of its own; the run goes on.
+  std::map<std::string, std::string> broken_links;
   for (const auto& entry : fs::directory_iterator(input.root, ec)) {
-    if (!entry.is_directory()) continue;
+    std::error_code e1;
+    const bool is_folder = entry.is_directory(e1);
+    if (e1 || (!is_folder && entry.is_symlink(e1) && !fs::exists(entry.path(), e1))) {
+      std::error_code e3;
+      if (entry.is_symlink(e3)) {
+        broken_links[entry.path().filename().string()] =
+            e1 ? e1.message() : std::string("its target does not exist");
+      }
+      continue;
+    }
+    if (!is_folder) continue;
     // A prep journal (an output written inside the input) is no video.
     std::error_code e2;
     if (fs::exists(entry.path() / kJournalConfig, e2)) continue;
@@ -379,6 +397,15 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
     }
   };
 
+  for (const auto& [link, why] : broken_links) {
+    VideoJob job;
+    job.folder = (fs::path(input.root) / link).string();
+    job.key = link;
+    job.name = link;
+    job.rejects.push_back(
+        MakeReject(link, "bad_input", "the link " + job.folder + " cannot be followed: " + why));
+    jobs.push_back(std::move(job));
+  }
   if (input.manifest.empty()) {
     for (const std::string& folder : folders) {
       VideoJob job;
@@ -432,6 +459,10 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
         jobs.push_back(std::move(job));
       }
   }
+  // Folder names are any bytes; names in the file are UTF-8, with each
+  // undecodable byte written as the text \xNN (the folder itself is still
+  // read by its real name, job.folder; the journal keys by job.key).
+  for (VideoJob& job : jobs) job.name = core::EscapeInvalidUtf8(job.name);
   std::stable_sort(jobs.begin(), jobs.end(),
                    [](const VideoJob& a, const VideoJob& b) { return a.name < b.name; });
   // Of several folders giving one sequence name, the first (in folder order)
@@ -652,6 +683,8 @@ VideoResult ProcessVideo(const VideoJob& job, const PrepOptions& options,
     return reject("bad_input", e.what());
   } catch (const UsageError&) {
     throw;
+  } catch (const core::EnvironmentError&) {
+    throw;  // The machine's failure, not the video's: never a reject.
   } catch (const std::exception& e) {
     return reject("internal_error", e.what());
   }
@@ -780,6 +813,10 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
         formats::WriteDataset(journal.EntryPath(job), entry);
       } catch (const UsageError&) {
         throw;
+      } catch (const core::EnvironmentError&) {
+        // A full disk: the video is not done (no journal entry), so --resume
+        // redoes it once space is freed; the whole run stops here.
+        throw;
       } catch (const std::exception& e) {
         // The result could not be stored: the video becomes one reject.
         entry.sequences.clear();
@@ -790,7 +827,8 @@ PrepReport RunPrep(const PrepInput& input, const PrepOptions& options, const std
       }
       if (progress) progress->IncrementExtra(static_cast<int64_t>(entry.rejects.size()));
     } catch (...) {
-      // A usage error, or a journal that cannot be written at all: stop.
+      // A usage error, an environment failure, or a journal that cannot be
+      // written at all: stop.
       std::lock_guard<std::mutex> lock(fatal_mutex);
       if (!fatal) fatal = std::current_exception();
       stop = true;
