@@ -3,6 +3,7 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "core/error.h"
 #include "metrics/numpy_random.h"
@@ -22,13 +23,15 @@ std::string DiversityOptions::Check() const {
 
 DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
                                  const std::vector<int64_t>& labels,
-                                 const DiversityOptions& options, const std::string& source) {
+                                 const DiversityOptions& options, const std::string& source,
+                                 const std::string& labels_source) {
   if (const std::string error = options.Check(); !error.empty()) throw core::UsageError(error);
+  const std::string& label_file = labels_source.empty() ? source : labels_source;
   const int64_t n = features.rows();
   if (n < 1) throw core::InputError(source, "features", "expected at least 1 row, found 0");
   if (static_cast<int64_t>(labels.size()) != n)
     throw core::InputError(
-        source, "labels",
+        label_file, "labels",
         fmt::format("expected {} labels (one per feature row), found {}", n, labels.size()));
   int64_t classes = options.num_classes;
   if (classes == 0) classes = *std::max_element(labels.begin(), labels.end()) + 1;
@@ -37,14 +40,14 @@ DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
     const int64_t label = labels[i];
     if (label < 0 || label >= classes)
       throw core::InputError(
-          source, "labels",
+          label_file, "labels",
           fmt::format("label {} at index {} is outside [0, {})", label, i, classes));
     ++members[label];
   }
   for (int64_t c = 0; c < classes; ++c)
     if (members[c] == 0)
       throw core::InputError(
-          source, "labels",
+          label_file, "labels",
           fmt::format("class {} of 0..{} has no sample; multimodality needs every class "
                       "(pass the real class count, with labels 0..C-1)",
                       c, classes - 1));
@@ -57,7 +60,10 @@ DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
     ++result.draws;
     return random.RandInt(n);
   };
-  auto distance = [&](int64_t i, int64_t j) { return (features.row(i) - features.row(j)).norm(); };
+  // stableNorm: no overflow of the squares for large but finite features.
+  auto distance = [&](int64_t i, int64_t j) {
+    return (features.row(i) - features.row(j)).stableNorm();
+  };
 
   // np.random.randint(0, N, 200) twice: all first indices, then all second ones.
   std::vector<int64_t> first(options.diversity_pairs), second(options.diversity_pairs);
@@ -81,6 +87,10 @@ DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
   }
   result.multimodality =
       multimodality / (static_cast<double>(options.multimodality_pairs) * classes);
+  if (!std::isfinite(result.diversity) || !std::isfinite(result.multimodality))
+    throw core::InputError(source, "features",
+                           "distances between these features exceed double precision's range "
+                           "(values near 1e308): rescale them");
   return result;
 }
 

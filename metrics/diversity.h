@@ -32,11 +32,14 @@ struct DiversityResult {
 
 // Features are (N, D) rows, labels (N,) in [0, C). Every class 0..C-1 must
 // occur (the reference loops forever otherwise): a missing one, a label out of
-// range or a length mismatch is a core::InputError naming `source` and the
-// index. Distances are Euclidean, in float64.
+// range or a length mismatch is a core::InputError naming `labels_source` (or
+// `source` when that is "") and the index. Distances are Euclidean, in
+// float64, computed without overflow (features of 1e200 are fine); a mean
+// beyond double's range is an InputError naming `source`.
 DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
                                  const std::vector<int64_t>& labels,
                                  const DiversityOptions& options,
-                                 const std::string& source = "features");
+                                 const std::string& source = "features",
+                                 const std::string& labels_source = "");
 
 }  // namespace dsag::metrics

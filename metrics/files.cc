@@ -21,7 +21,7 @@ MmdResult MmdFromFiles(const MmdFiles& files, const MmdOptions& options) {
     generated_labels = LoadLabels(files.generated_labels, generated.n, files.num_classes);
   }
   return ComputeMmd(real.View(), generated.View(), real_labels, generated_labels, options,
-                    files.real, files.generated);
+                    files.real, files.generated, files.real_labels, files.generated_labels);
 }
 
 FidRun FidFromFiles(const FidFiles& files, const FrechetOptions& options) {
@@ -41,7 +41,7 @@ DiversityResult DiversityFromFiles(const std::string& features, const std::strin
                                    const DiversityOptions& options) {
   const FeatureArray f = LoadFeatures(features);
   const std::vector<int64_t> l = LoadLabels(labels, f.n, options.num_classes);
-  return ComputeDiversity(f.View(), l, options, features);
+  return ComputeDiversity(f.View(), l, options, features, labels);
 }
 
 }  // namespace dsag::metrics

@@ -73,10 +73,28 @@ void CheckStats(const GaussianStats& stats, const std::string& name) {
   if (!stats.sigma.allFinite()) throw core::InputError(name, "sigma", "contains NaN or inf");
   const double scale = stats.sigma.cwiseAbs().maxCoeff();
   const double asymmetry = (stats.sigma - stats.sigma.transpose()).cwiseAbs().maxCoeff();
-  if (asymmetry > 1e-9 * std::max(scale, 1e-300))
+  // 1e-6 relative: float32 statistics that pytorch-fid accepts still load.
+  if (asymmetry > 1e-6 * std::max(scale, 1e-300))
     throw core::InputError(
         name, "sigma",
         fmt::format("expected a symmetric covariance, found max |S - S^T| = {:.3g}", asymmetry));
+  // A covariance is positive semi-definite; a negative eigenvalue beyond
+  // rounding (1e-6 of the largest) means the file holds no covariance, and the
+  // formula would give a wrong, even negative, distance. Statistics computed
+  // from features here (count > 0) are semi-definite by construction.
+  if (stats.count > 0) return;
+  const Eigen::MatrixXd symmetric = 0.5 * (stats.sigma + stats.sigma.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(symmetric, Eigen::EigenvaluesOnly);
+  if (solver.info() != Eigen::Success)
+    throw core::InputError(name, "sigma", "the eigenvalues of the covariance cannot be computed");
+  const Eigen::VectorXd& l = solver.eigenvalues();
+  const double largest = l.cwiseAbs().maxCoeff();
+  if (l.minCoeff() < -1e-6 * largest)
+    throw core::InputError(
+        name, "sigma",
+        fmt::format("expected a positive semi-definite covariance, found eigenvalue {:.6g} "
+                    "(largest |eigenvalue| {:.6g})",
+                    l.minCoeff(), largest));
 }
 
 }  // namespace

@@ -292,6 +292,20 @@ MmdCurves ComputeMmdCurves(const SequenceView& x, const SequenceView& y,
         fmt::format("row length {} is not a positive multiple of T={}", x.rows.cols(), x.frames));
   const Index frames = x.frames;
   const Index dim = x.rows.cols() / frames;
+  // A whole-sequence squared distance is at most T * D * (2 max|v|)^2; past
+  // double's range it would be inf and every kernel value a wrong 0.
+  {
+    const double largest = std::max(x.rows.cwiseAbs().maxCoeff(), y.rows.cwiseAbs().maxCoeff());
+    const double bound = static_cast<double>(x.rows.cols()) * 4.0 * largest * largest;
+    if (!(bound < 1e300))
+      throw core::InputError(
+          "MMD input", "values",
+          fmt::format("the largest |value| is {:.3g}: squared distances over {} values would "
+                      "overflow double precision (keep |value| below {:.3g}; rescale the data, "
+                      "e.g. to metres)",
+                      largest, x.rows.cols(),
+                      std::sqrt(1e300 / (4.0 * static_cast<double>(x.rows.cols())))));
+  }
 
   NegInverse neg_inverse;
   const std::vector<double> bandwidths = MmdBandwidths();
@@ -372,8 +386,13 @@ double ReduceMaxSkipNan(const std::vector<double>& curve) {
 MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
                      const std::vector<int64_t>& real_labels,
                      const std::vector<int64_t>& generated_labels, const MmdOptions& options,
-                     const std::string& real_name, const std::string& generated_name) {
+                     const std::string& real_name, const std::string& generated_name,
+                     const std::string& real_labels_name,
+                     const std::string& generated_labels_name) {
   if (const std::string error = options.Check(); !error.empty()) throw core::UsageError(error);
+  // Label errors name the labels' files where they have their own.
+  const std::string& rl = real_labels_name.empty() ? real_name : real_labels_name;
+  const std::string& gl = generated_labels_name.empty() ? generated_name : generated_labels_name;
   MmdResult result;
   result.variant = options.variant;
   result.n_real = real.rows.rows();
@@ -393,11 +412,11 @@ MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
     throw core::UsageError("labels must be given for both sets or for neither");
   if (!real_labels.empty() && static_cast<Index>(real_labels.size()) != real.rows.rows())
     throw core::InputError(
-        real_name, "labels",
+        rl, "labels",
         fmt::format("expected {} labels, found {}", real.rows.rows(), real_labels.size()));
   if (!generated_labels.empty() &&
       static_cast<Index>(generated_labels.size()) != generated.rows.rows())
-    throw core::InputError(generated_name, "labels",
+    throw core::InputError(gl, "labels",
                            fmt::format("expected {} labels, found {}", generated.rows.rows(),
                                        generated_labels.size()));
 
@@ -421,15 +440,15 @@ MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
   }
   if (real_labels.empty()) return result;
 
-  const auto real_groups = GroupByLabel(real_labels, real_name);
-  const auto generated_groups = GroupByLabel(generated_labels, generated_name);
+  const auto real_groups = GroupByLabel(real_labels, rl);
+  const auto generated_groups = GroupByLabel(generated_labels, gl);
   std::map<int64_t, std::pair<size_t, size_t>> counts;
   for (const auto& [label, rows] : real_groups) counts[label].first = rows.size();
   for (const auto& [label, rows] : generated_groups) counts[label].second = rows.size();
   for (const auto& [label, count] : counts)
     if (count.first == 0 || count.second == 0)
       throw core::InputError(
-          count.first == 0 ? real_name : generated_name, "labels",
+          count.first == 0 ? rl : gl, "labels",
           fmt::format("class {} is empty on one side: {} real and {} generated sequences", label,
                       count.first, count.second));
   for (const auto& [label, count] : counts) {
@@ -440,13 +459,13 @@ MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
     }
     if (n_real != n_generated)
       throw core::InputError(
-          generated_name, "labels",
+          gl, "labels",
           fmt::format("variant {} pairs the i-th real and generated sequence of each class: class "
                       "{} has {} real and {} generated",
                       variant, label, n_real, n_generated));
     if (static_cast<Index>(n_real) < min_rows)
       throw core::InputError(
-          real_name, "labels",
+          rl, "labels",
           fmt::format("class {} has {} sequence(s) per set; the unbiased estimate of variant {} "
                       "needs at least 2",
                       label, n_real, variant));

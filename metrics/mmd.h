@@ -112,6 +112,8 @@ MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
                      const std::vector<int64_t>& real_labels,
                      const std::vector<int64_t>& generated_labels, const MmdOptions& options,
                      const std::string& real_name = "real",
-                     const std::string& generated_name = "generated");
+                     const std::string& generated_name = "generated",
+                     const std::string& real_labels_name = "",
+                     const std::string& generated_labels_name = "");
 
 }  // namespace dsag::metrics

@@ -113,9 +113,10 @@ TEST(FrechetTest, RejectsDimensionMismatch) {
   EXPECT_THROW(FrechetDistance(a, b, {}), core::InputError);
 }
 
-TEST(FrechetTest, NonPositiveCovarianceFailsTheImaginaryCheck) {
-  // Saved statistics with a negative variance: sqrt(S1 S2) would be complex
-  // with an imaginary part of 1, which pytorch-fid rejects.
+TEST(FrechetTest, CovarianceThatIsNotSemiDefiniteIsRefused) {
+  // Saved statistics with a negative variance: pytorch-fid raises on the
+  // complex sqrt(S1 S2); the formula alone would give a wrong, even negative,
+  // distance (-29.77 for S = -5 I before this check).
   GaussianStats a, b;
   a.mu = Eigen::VectorXd::Zero(2);
   b.mu = Eigen::VectorXd::Zero(2);
@@ -126,8 +127,20 @@ TEST(FrechetTest, NonPositiveCovarianceFailsTheImaginaryCheck) {
     FrechetDistance(a, b, {}, "real.npz", "gen.npz");
     FAIL() << "expected InputError";
   } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("imaginary component 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("gen.npz: sigma: expected a positive semi-definite "
+                                         "covariance, found eigenvalue -1"),
+              std::string::npos)
+        << e.what();
   }
+  b.sigma = -5.0 * Eigen::MatrixXd::Identity(2, 2);
+  b.mu = Eigen::VectorXd::Ones(2);
+  EXPECT_THROW(FrechetDistance(a, b, {}, "real.npz", "gen.npz"), core::InputError);
+  // Rounding of float32 statistics passes: asymmetry 1e-7 relative, an
+  // eigenvalue of -1e-8 against a largest of 1.
+  b.sigma = Eigen::MatrixXd::Identity(2, 2);
+  b.sigma(0, 1) = 1e-7;
+  b.sigma(1, 1) = -1e-8;
+  EXPECT_NO_THROW(FrechetDistance(a, b, {}, "real.npz", "gen.npz"));
 }
 
 TEST(FrechetTest, RejectsAsymmetricOrNonFiniteSigma) {
