@@ -16,6 +16,7 @@
 #include "classifier/train.h"
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/error.h"
 #include "core/skeleton.h"
 #include "core/version.h"
@@ -132,6 +133,7 @@ int Train(const TrainCli& c) {
   if (c.device != "cpu")
     throw core::UsageError("--device " + c.device + ": training on CUDA is not implemented yet (cpu only)");
   CheckOutputPath(c.out, "--out");
+  const OutputGuard guard({{c.out, "--out"}}, {{c.data, "--data"}, {c.config, "--config"}});
   classifier::TrainOptions o;
   formats::ConfigBinder binder;
   o.Bind(&binder);
@@ -251,6 +253,10 @@ MotionSet OpenEvalSet(const EvalCli& c, const ClassifierInfo& info) {
 }
 
 int Eval(const EvalCli& c) {
+  std::vector<GuardedOutput> outputs;
+  if (!c.out.empty()) outputs.push_back({c.out, "--out", /*folder=*/true});
+  const OutputGuard guard(outputs, {{c.data, "--data"}, {c.model, "--model"}, {c.labels, "--labels"},
+                                    {c.lengths, "--lengths"}});
   LoadedClassifier clf = classifier::LoadClassifier(c.model);
   const MotionSet set = OpenEvalSet(c, clf.info);
   const std::vector<int> class_of_label = classifier::MatchClasses(clf.info, set, c.model);
@@ -299,6 +305,10 @@ int Eval(const EvalCli& c) {
 
 int Features(const EvalCli& c) {
   if (c.features.empty()) throw core::UsageError("--out must name the features .npy file");
+  std::vector<GuardedOutput> outputs = {{c.features, "--out"}};
+  if (!c.logits.empty()) outputs.push_back({c.logits, "--logits"});
+  const OutputGuard guard(outputs, {{c.data, "--data"}, {c.model, "--model"}, {c.labels, "--labels"},
+                                    {c.lengths, "--lengths"}});
   LoadedClassifier clf = classifier::LoadClassifier(c.model);
   const MotionSet set = OpenEvalSet(c, clf.info);
   const std::vector<int> class_of_label = classifier::MatchClasses(clf.info, set, c.model);
@@ -323,6 +333,8 @@ struct ImportCli {
 
 int Import(const ImportCli& c) {
   CheckOutputPath(c.out, "--out");
+  const OutputGuard guard({{c.out, "--out"}},
+                          {{c.pytorch, "--pytorch"}, {c.classes_from, "--classes-from"}});
   const std::vector<formats::TorchTensor> tensors =
       formats::ReadTorchStateDict(c.pytorch, formats::TorchReadOptions{c.key});
   const formats::TorchTensor* fc = nullptr;
@@ -371,6 +383,7 @@ int Import(const ImportCli& c) {
 
 int Export(const std::string& model_path, const std::string& out, bool json) {
   if (out.empty()) throw core::UsageError("--out must name the state_dict file to write");
+  const OutputGuard guard({{out, "--out"}}, {{model_path, "MODEL"}});
   LoadedClassifier clf = classifier::LoadClassifier(model_path);
   const std::vector<uint8_t> bytes =
       formats::SerializeTorchStateDict(classifier::ExportState(*clf.model));

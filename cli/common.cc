@@ -1,6 +1,8 @@
 #include "cli/common.h"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 
@@ -22,6 +24,21 @@ void (*g_threads_hook)(int) = nullptr;
 
 void SetThreadsHook(void (*hook)(int)) { g_threads_hook = hook; }
 
+CLI::Validator WholeAtLeast(long long min) {
+  return CLI::Validator(
+      [min](const std::string& text) -> std::string {
+        char* end = nullptr;
+        errno = 0;
+        const long long n = std::strtoll(text.c_str(), &end, 10);
+        if (end == text.c_str() || *end != '\0' || errno == ERANGE || n < min)
+          return "expected a whole number >= " + std::to_string(min) + ", found '" + text + "'";
+        return "";
+      },
+      "INT>=" + std::to_string(min));
+}
+
+int MaxThreads() { return 4 * std::max(1, tbb::info::default_concurrency()); }
+
 struct Runtime::Impl {
   std::unique_ptr<tbb::global_control> control;
 };
@@ -29,14 +46,24 @@ struct Runtime::Impl {
 void AddCommonOptions(CLI::App* app, CommonOptions* options) {
   // --help shows every option's default value.
   app->option_defaults()->always_capture_default();
-  app->add_option("--threads", options->threads, "Worker threads (0: all cores)")
-      ->check(CLI::NonNegativeNumber);
+  app->add_option("--threads", options->threads,
+                  "Worker threads (0: all cores; at most " + std::to_string(MaxThreads()) +
+                      ", 4 x cores)")
+      ->check(WholeAtLeast(0));
   app->add_flag("-v,--verbose", options->verbosity, "More log output (repeatable)");
   app->add_flag("-q,--quiet", options->quiet, "Only warnings and errors");
 }
 
 Runtime::Runtime(const CommonOptions& options) : impl_(new Impl) {
   threads_ = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
+  if (threads_ > MaxThreads()) {
+    // More threads than 4 x cores only add switching (1,300 threads ran for
+    // minutes where 2 took a second).
+    core::SetupLogging(options.quiet ? -1 : options.verbosity);
+    spdlog::warn("--threads {}: capped at {} (4 x {} cores)", threads_, MaxThreads(),
+                 tbb::info::default_concurrency());
+    threads_ = MaxThreads();
+  }
   impl_->control =
       std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads_);
   if (g_threads_hook != nullptr) g_threads_hook(threads_);
@@ -60,6 +87,11 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
   } catch (const core::UsageError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const core::EnvironmentError& e) {
+    // The machine failed, not the input: exit 2; the previous output is intact.
+    std::cerr << "error: " << e.what() << "; a previous complete output is intact: free space (or fix the device) and run "
+                 "again (prep, train: with --resume to keep finished work)\n";
+    return kExitInternal;
   } catch (const std::exception& e) {
     std::cerr << "internal error: " << e.what() << "\n";
     return kExitInternal;

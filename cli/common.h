@@ -23,6 +23,14 @@ struct CommonOptions {
 
 void AddCommonOptions(CLI::App* app, CommonOptions* options);
 
+// A whole number >= `min`, with a message naming the value (CLI11's
+// NonNegativeNumber prints DBL_MAX as its bound).
+CLI::Validator WholeAtLeast(long long min);
+
+// The most threads a command uses: 4 x the cores; a larger --threads is capped
+// with a warning.
+int MaxThreads();
+
 // A function Runtime calls with the thread count, for libraries only some
 // executables link (dsag-torch sets libtorch's threads through it).
 void SetThreadsHook(void (*hook)(int));

@@ -28,6 +28,7 @@
 #include "cli/commands.h"
 #include "cli/generator.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "cli/metrics_score.h"
 #include "core/error.h"
 #include "core/version.h"
@@ -176,10 +177,11 @@ int RunDemo(int argc, char** argv) {
   app.add_option("--classes", synth.corpus.classes, "Action classes")->check(CLI::Range(2, 120));
   app.add_option("--per-class", synth.corpus.per_class, "Sequences per class")
       ->check(CLI::Range(2, 1000));
-  app.add_option("--seed", synth.corpus.seed, "Random seed")->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", synth.corpus.seed, "Random seed")->check(WholeAtLeast(0));
   app.add_flag("--force", force, "Replace a previous demo in --out");
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    const OutputGuard guard({{out, "--out", /*folder=*/true}}, {});
     const int steps = quick ? 7 : 11;
     if (!quick) {
       synth.corpus.max_frames = 128;  // the generator's 32 steps x stride 4

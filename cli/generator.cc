@@ -12,6 +12,7 @@
 #include "cli/commands.h"
 #include "cli/generator.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/error.h"
 #include "core/version.h"
 #include "formats/config.h"
@@ -42,10 +43,6 @@ void CheckDevice(const std::string& device) {
     throw core::UsageError("--device " + device + ": generator training on CUDA is not built yet (cpu only)");
 }
 
-bool SameFile(const std::string& a, const std::string& b) {
-  std::error_code ec;
-  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
-}
 
 // ---------------------------------------------------------------- train
 struct TrainCli {
@@ -121,7 +118,9 @@ int Train(const TrainCli& c) {
   const model::DsagConfig config = BindConfig(c, &yaml);
   if (fs::exists(fs::path(c.out) / "last.pt") && !c.resume)
     throw core::UsageError("--out " + c.out + " holds a training run (last.pt); pass --resume to continue it, or another --out");
-  if (SameFile(c.data, c.out)) throw core::UsageError("--out is the --data file");
+  const OutputGuard guard({{c.out, "--out", /*folder=*/true}},
+                          {{c.data, "--data"}, {c.init_from, "--init-from"},
+                           {fs::exists(c.config) ? c.config : std::string(), "--config"}});
 
   formats::SplitSelector split;
   if (!c.split.empty() && c.split != "all") {
@@ -198,8 +197,7 @@ struct GenerateCli {
 
 int Generate(const GenerateCli& c) {
   if (c.out.empty()) throw core::UsageError("--out must name the generated set (.h5)");
-  if (SameFile(c.out, c.checkpoint) || (!c.like.empty() && SameFile(c.out, c.like)))
-    throw core::UsageError("--out " + c.out + " is one of the inputs");
+  const OutputGuard guard({{c.out, "--out"}}, {{c.checkpoint, "--checkpoint"}, {c.like, "--like"}});
   if ((c.per_class > 0) == !c.like.empty())
     throw core::UsageError("give one of --per-class N or --like DATASET (with --split)");
   const model::LoadedGenerator g = model::LoadGenerator(c.checkpoint);
@@ -330,7 +328,7 @@ int RunGenerate(int argc, char** argv) {
   app.add_option("--like", c.like, "Dataset whose split part's class counts to match");
   app.add_option("--split", c.split, "With --like: xsub:test | xset:test | NAME[:part]")->capture_default_str();
   app.add_option("--classes", c.classes, "Only these classes (names or source ids)")->delimiter(',');
-  app.add_option("--seed", c.seed, "Seed")->capture_default_str()->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", c.seed, "Seed")->capture_default_str()->check(WholeAtLeast(0));
   app.add_option("--batch-size", c.batch_size, "Sequences per decoder pass")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_flag("--json", c.json, "Print one JSON object");
   return RunCommand(app, argc, argv, [&] {
@@ -348,7 +346,7 @@ int RunExportModel(int argc, char** argv) {
   app.add_option("--out", out, "state_dict .pt (torch.load; the release's Model loads it)")->required();
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
-    if (SameFile(in, out)) throw core::UsageError("--out is the checkpoint itself");
+    const OutputGuard guard({{out, "--out"}}, {{in, "CHECKPOINT"}});
     model::LoadedGenerator g = model::LoadGenerator(in);
     const auto bytes = formats::SerializeTorchStateDict(classifier::ExportState(*g.net));
     formats::WriteFileAtomic(out, bytes.data(), bytes.size());

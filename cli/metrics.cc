@@ -1,9 +1,11 @@
 // dsag metrics mmd|fid|diversity: scores on plain arrays (docs/METRICS.md).
 // Parsing and printing only; metrics/files.h does the work.
 #include <iostream>
+#include <optional>
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "cli/metrics_score.h"
 #include "core/error.h"
 #include "metrics/files.h"
@@ -154,6 +156,11 @@ int RunMetrics(int argc, char** argv) {
       else
         std::cout << metrics::MmdText(result, mmd);
     } else if (fid_app->parsed()) {
+      std::optional<OutputGuard> guard;
+      if (fid_app->count("--save-stats"))
+        guard.emplace(std::vector<GuardedOutput>{{fid_files.save_stats, "--save-stats"}},
+                      std::vector<GuardedInput>{{fid_files.real, "--real"},
+                                                {fid_files.generated, "--generated"}});
       const metrics::FidRun run = metrics::FidFromFiles(fid_files, fid);
       if (json)
         PrintJson(metrics::FrechetJson(run.result, run.real, run.generated));

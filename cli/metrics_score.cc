@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/checksum.h"
 #include "core/error.h"
 #include "formats/npy.h"
@@ -279,6 +280,17 @@ int RunScore(const ScoreCommand& c) {
   if (const std::string e = o.Check(); !e.empty()) throw core::UsageError(e);
   if (c.out.empty()) throw core::UsageError("--out must name the folder for the reports");
   CheckOutputs(c);
+  std::vector<GuardedOutput> outputs = {{c.out, "--out", /*folder=*/true}};
+  if (!c.save_real.empty()) outputs.push_back({c.save_real, "--save-real"});
+  if (!c.dump.empty()) outputs.push_back({c.dump, "--dump", /*folder=*/true});
+  const OutputGuard guard(outputs, {{c.real.path, "--real"},
+                                    {c.real.labels, "--labels-real"},
+                                    {c.real.lengths, "--lengths-real"},
+                                    {c.generated.path, "--generated"},
+                                    {c.generated.labels, "--labels-generated"},
+                                    {c.generated.lengths, "--lengths"},
+                                    {c.classifier, "--classifier"},
+                                    {c.baseline, "--baseline"}});
   if (!c.save_real.empty() && fs::exists(c.save_real))
     throw core::InputError(c.save_real, "", "exists; --save-real never overwrites (remove it first)");
   metrics::GateOptions gate;

@@ -5,10 +5,12 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/error.h"
 #include "core/logging.h"
 #include "core/version.h"
 #include "formats/config.h"
+#include "formats/input_limits.h"
 #include "prep/default_config.h"
 #include "prep/pipeline.h"
 
@@ -37,12 +39,23 @@ int RunPrep(int argc, char** argv) {
   app.add_flag("--resume", resume,
                "Continue an interrupted run from <out>.journal without redoing finished videos");
   app.add_option("--shard", shard, "K/N: process every N-th video from the K-th (1-based)");
+  int64_t max_input_bytes = 0;
+  app.add_option("--max-input-bytes", max_input_bytes,
+                 "Accept estimator files inflating up to this many bytes (0: up to 64 MiB, or "
+                 "100 x the compressed size, at most 16 GiB)")
+      ->check(WholeAtLeast(0));
   int64_t stop_after = -1;
   app.add_option("--stop-after", stop_after,
                  "Stop after N more videos without writing --out (continue with --resume)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(WholeAtLeast(0));
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    const OutputGuard guard({{out, "--out"}}, {{in, "--in"},
+                                              {manifest, "--manifest"},
+                                              {config, "--config"},
+                                              {body_model, "--body-model"}});
+    if (max_input_bytes > 0)
+      formats::SetInputLimits(formats::InputLimitsOfMaxBytes(static_cast<uint64_t>(max_input_bytes)));
     // The built-in config, then the file, then --set, then the flags.
     prep::PrepOptions options;
     formats::ConfigBinder binder;
@@ -136,6 +149,9 @@ int RunMerge(int argc, char** argv) {
   app.add_option("inputs", inputs, "Input datasets")->required()->check(CLI::ExistingFile);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    std::vector<GuardedInput> guarded;
+    for (const std::string& i : inputs) guarded.push_back({i, "IN"});
+    const OutputGuard guard({{out, "OUT"}}, guarded);
     core::Provenance provenance = core::MakeProvenance("", CommandLine(argc, argv), "");
     const prep::MergeReport report = prep::MergeDatasets(inputs, out, provenance, options);
     PrintJson(nlohmann::ordered_json{{"out", out},

@@ -2,6 +2,7 @@
 // the work; the summary of each track lands in its refine_* columns).
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/logging.h"
 #include "core/version.h"
 #include "formats/config.h"
@@ -23,13 +24,16 @@ int RunRefine(int argc, char** argv) {
       ->check(CLI::IsMember({"ceres", "savgol", "one-euro", "none"}));
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    // --out equal to --in is an atomic in-place rewrite.
+    const OutputGuard guard({{out, "--out"}},
+                            {{in, "--in", /*may_be_rewritten=*/true}, {config, "--config"}});
     // Defaults, then the config file, then flags given on the command line.
     refine::RefineOptions options;
     formats::ConfigBinder binder;
     options.Bind(&binder);
     if (!config.empty()) binder.LoadFile(config);
     if (app.count("--method")) options.method = method;
-    if (app.count("--threads")) options.threads = common.threads;
+    if (app.count("--threads")) options.threads = runtime.threads();
     const std::string problem = options.Check();
     if (!problem.empty()) throw core::UsageError("refine options: " + problem);
 

@@ -4,10 +4,12 @@
 
 #include <cstdio>
 #include <opencv2/core.hpp>
+#include <cmath>
 #include <optional>
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/error.h"
 #include "formats/dataset.h"
 #include "render/renderer.h"
@@ -73,6 +75,10 @@ int RunRender(int argc, char** argv) {
   app.add_flag("--no-grid", no_grid, "No ground grid");
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    const OutputGuard guard({{out, "--out"}}, {{in, "--in"}, {compare, "--compare"}});
+    if (app.count("--fps") && !(std::isfinite(fps) && fps > 0 && fps <= 1000))
+      throw core::UsageError("--fps: expected a frame rate in (0, 1000], found " +
+                             std::to_string(fps));
     if (std::sscanf(size.c_str(), "%dx%d", &options.width, &options.height) != 2)
       throw core::UsageError("--size must look like 640x480, found '" + size + "'");
     options.camera.projection =

@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/output_guard.h"
 #include "core/version.h"
 #include "prep/synth.h"
 
@@ -25,8 +26,8 @@ int RunSynth(int argc, char** argv) {
   app.add_option("--classes", classes, "Action classes, 1..120 (default 20)")
       ->check(CLI::Range(1, 120));
   app.add_option("--per-class", per_class, "Sequences per class (default 12)")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--seed", seed, "Random seed (default 0)")->check(CLI::NonNegativeNumber);
+      ->check(WholeAtLeast(1));
+  app.add_option("--seed", seed, "Random seed (default 0)")->check(WholeAtLeast(0));
   app.add_option(
          "--joblib-variant", joblib_variant,
          "vibe: old = protocol 3 unaligned (joblib 0.14, default), new = protocol 4 aligned")
@@ -34,6 +35,7 @@ int RunSynth(int argc, char** argv) {
   app.add_flag("--force", force, "Write into a non-empty folder, replacing a previous corpus");
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
+    const OutputGuard guard({{out, "--out", /*folder=*/true}}, {{config, "--config"}});
     // Defaults, then the config file, then flags given on the command line.
     prep::SynthOptions options;
     formats::ConfigBinder binder;

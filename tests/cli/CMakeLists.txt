@@ -6,7 +6,7 @@ if(NOT DSAG_WITH_TORCH)
 endif()
 foreach(_src ${_tests})
   get_filename_component(_name ${_src} NAME_WE)
-  dsag_test(cli_${_name} SOURCES ${_src} run_dsag.cc DEPS dsag_formats dsag_core dsag_render nlohmann_json::nlohmann_json)
+  dsag_test(cli_${_name} SOURCES ${_src} run_dsag.cc DEPS dsag_cli_common dsag_formats dsag_core dsag_render nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_${_name} PRIVATE DSAG_BINARY_PATH="$<TARGET_FILE:dsag>"
                              DSAG_PYTHON="${DSAG_PYTHON}")
   add_dependencies(cli_${_name} dsag)
