@@ -32,3 +32,10 @@ foreach(_doc ${DSAG_SNIPPET_DOCS})
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/snippets_test.sh
                    ${CMAKE_SOURCE_DIR}/docs/${_doc}.md $<TARGET_FILE_DIR:dsag> ${DSAG_PYTHON})
 endforeach()
+
+# The environment around the readers (tests/robustness/): concurrent runs,
+# full disks (a tmpfs, as root), outputs over inputs, odd names, hostile sizes.
+add_test(NAME robustness
+         COMMAND ${DSAG_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/robustness/robustness_test.py
+                 $<TARGET_FILE_DIR:dsag>)
+set_tests_properties(robustness PROPERTIES TIMEOUT 900)
