@@ -418,9 +418,9 @@ int RunClassifier(int argc, char** argv) {
   t->add_option("--arch", train.arch, "ctrgcn | ctrgcn-lite (default: the config's, ctrgcn-lite)");
   t->add_option("--config", train.config, "YAML config (configs/classifier.yaml)");
   t->add_option("--set", train.sets, "key=value config overrides (repeatable)");
-  t->add_option("--epochs", train.epochs, "Epochs (0: write the initialised network; default: the config's)");
-  t->add_option("--seed", train.seed, "Seed (default: the config's, 0)");
-  t->add_option("--val-fraction", train.val_fraction, "Training samples held out to pick the best epoch (default 0.1)");
+  t->add_option("--epochs", train.epochs, "Epochs (0: write the initialised network; default: the config's)")->default_str("");
+  t->add_option("--seed", train.seed, "Seed (default: the config's, 0)")->default_str("");
+  t->add_option("--val-fraction", train.val_fraction, "Training samples held out to pick the best epoch (default: the config's, 0.1)")->default_str("");
   t->add_option("--device", train.device, "cpu | cuda[:N]")->capture_default_str();
   t->add_option("--out", train.out, "Output classifier NAME.pt (+ NAME.json)")->required();
   t->add_flag("--resume", train.resume, "Continue from NAME.last.pt");

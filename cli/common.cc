@@ -34,7 +34,7 @@ CLI::Validator WholeAtLeast(long long min) {
           return "expected a whole number >= " + std::to_string(min) + ", found '" + text + "'";
         return "";
       },
-      "INT>=" + std::to_string(min));
+      "");
 }
 
 int MaxThreads() { return 4 * std::max(1, tbb::info::default_concurrency()); }

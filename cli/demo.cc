@@ -159,6 +159,7 @@ std::vector<std::string> RealBesideGenerated(const std::string& real_path, const
 int RunDemo(int argc, char** argv) {
   CLI::App app("Run the chain on a built-in synthetic corpus", "dsag demo");
   CommonOptions common;
+  bool json = false;
   std::string out = "demo-out", format = "expose";
   prep::SynthOptions synth;
   synth.corpus.classes = 8;
@@ -172,6 +173,7 @@ int RunDemo(int argc, char** argv) {
   app.add_option("--generator-epochs", generator_epochs, "Epochs of the generator")
       ->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--out", out, "Output folder");
+  app.add_flag("--json", json, "Print the report (report.json) on stdout instead of a text summary");
   app.add_option("--format", format, "Estimator layout of the corpus")
       ->check(CLI::IsMember({"expose", "vibe"}));
   app.add_option("--classes", synth.corpus.classes, "Action classes")->check(CLI::Range(2, 120));
@@ -213,7 +215,7 @@ int RunDemo(int argc, char** argv) {
 
     spdlog::info("[3/{}] inspect", steps);
     const formats::DatasetReader reader(truth);
-    std::cout << formats::FormatSummary(formats::Summarize(reader)) << "\n";
+    const std::string inspect_text = formats::FormatSummary(formats::Summarize(reader));
 
     t = Clock::now();
     spdlog::info("[4/{}] prep: track, filter, refine the {} files", steps, format);
@@ -377,12 +379,18 @@ int RunDemo(int argc, char** argv) {
     const std::string text = report.dump(2) + "\n";
     formats::WriteFileAtomic((dir / "report.json").string(),
                              reinterpret_cast<const uint8_t*>(text.data()), text.size());
-    std::cout << text;
-    if (!metrics_md.empty()) {
-      std::ifstream md(metrics_md);
-      std::cout << "\n" << std::string(std::istreambuf_iterator<char>(md), {}) << "\n";
-      std::cout << "metrics: " << metrics_md << "\n";
-      for (const auto& p : pictures) std::cout << "picture: " << p << "\n";
+    // stdout is one result: the report as JSON with --json, else a text summary.
+    if (json) {
+      std::cout << text;
+    } else {
+      std::cout << inspect_text << "\n";
+      if (!metrics_md.empty()) {
+        std::ifstream md(metrics_md);
+        std::cout << std::string(std::istreambuf_iterator<char>(md), {}) << "\n";
+        std::cout << "metrics: " << metrics_md << "\n";
+      }
+      for (const auto& p : files) std::cout << "picture: " << p << "\n";
+      std::cout << "report: " << (dir / "report.json").string() << "\n";
     }
     spdlog::info("demo finished in {:.1f} s; report: {}", Since(start),
                  (dir / "report.json").string());

@@ -301,8 +301,8 @@ int RunTrain(int argc, char** argv) {
   for (const auto& b : model::BuiltinConfigs()) names += std::string(names.empty() ? "" : ", ") + b.name;
   app.add_option("--config", c.config, "YAML config file or a built-in (" + names + ")")->capture_default_str();
   app.add_option("--set", c.sets, "key=value config overrides (repeatable)");
-  app.add_option("--epochs", c.epochs, "Epochs (default: the config's)");
-  app.add_option("--seed", c.seed, "Seed (default: the config's)");
+  app.add_option("--epochs", c.epochs, "Epochs (default: the config's)")->default_str("");
+  app.add_option("--seed", c.seed, "Seed (default: the config's)")->default_str("");
   app.add_option("--device", c.device, "cpu | cuda[:N]")->capture_default_str();
   app.add_option("--init-from", c.init_from, "A state_dict .pt to start from (e.g. the release's, re-saved)");
   app.add_option("--out", c.out, "Run folder (last.pt, last.json, train.csv, loss.png)");
@@ -324,7 +324,7 @@ int RunGenerate(int argc, char** argv) {
   AddCommonOptions(&app, &common);
   app.add_option("--checkpoint", c.checkpoint, "RUN/last.pt of dsag train")->required();
   app.add_option("--out", c.out, "Generated set .h5 (dataset schema, source=generated)")->required();
-  app.add_option("--per-class", c.per_class, "Sequences per class");
+  app.add_option("--per-class", c.per_class, "Sequences per class")->default_str("");
   app.add_option("--like", c.like, "Dataset whose split part's class counts to match");
   app.add_option("--split", c.split, "With --like: xsub:test | xset:test | NAME[:part]")->capture_default_str();
   app.add_option("--classes", c.classes, "Only these classes (names or source ids)")->delimiter(',');

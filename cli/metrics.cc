@@ -20,6 +20,8 @@ int RunMetrics(int argc, char** argv) {
       "dsag metrics");
   app.require_subcommand(1);
   CommonOptions common;
+  // Global options may come before the subcommand too: dsag metrics --threads 1 mmd ...
+  AddCommonOptions(&app, &common);
   bool json = false;
 
   metrics::MmdFiles mmd_files;
@@ -109,7 +111,7 @@ int RunMetrics(int argc, char** argv) {
   score_app->add_option("--baseline", score.baseline, "A previous metrics.json: exit 3 on a regression")
       ->check(CLI::ExistingFile);
   score_app->add_option("--tolerance", tolerance, "Allowed worsening, relative to the baseline (5% or 0.05)");
-  score_app->add_option("--tolerance-abs", score.tolerance_abs, "Allowed worsening, absolute (instead)");
+  score_app->add_option("--tolerance-abs", score.tolerance_abs, "Allowed worsening, absolute (instead)")->default_str("");
   score_app->add_option("--cache", score.cache, "Real-feature cache folder ('': $XDG_CACHE_HOME/dsag)");
   score_app->add_flag("--no-cache", score.no_cache, "Neither read nor write the feature cache");
   score_app->add_option("--block-size", score.options.mmd_block, "Rows per MMD GEMM block");

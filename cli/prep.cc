@@ -47,7 +47,8 @@ int RunPrep(int argc, char** argv) {
   int64_t stop_after = -1;
   app.add_option("--stop-after", stop_after,
                  "Stop after N more videos without writing --out (continue with --resume)")
-      ->check(WholeAtLeast(0));
+      ->check(WholeAtLeast(0))
+      ->default_str("");
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     const OutputGuard guard({{out, "--out"}}, {{in, "--in"},
@@ -137,16 +138,16 @@ int RunPrep(int argc, char** argv) {
 
 int RunMerge(int argc, char** argv) {
   CLI::App app("Join dataset files (prep --shard outputs) into one, in name order",
-               "dsag merge OUT IN...");
+               "dsag merge");
   CommonOptions common;
   std::string out;
   std::vector<std::string> inputs;
   prep::MergeOptions options;
   AddCommonOptions(&app, &common);
-  app.add_option("out", out, "Output dataset (.h5), written atomically")->required();
+  app.add_option("OUT", out, "Output dataset (.h5), written atomically")->required();
   app.add_flag("--allow-partial", options.allow_partial_shards,
                "Merge prep shards even when some of the N are missing");
-  app.add_option("inputs", inputs, "Input datasets")->required()->check(CLI::ExistingFile);
+  app.add_option("IN", inputs, "Input datasets")->required()->check(CLI::ExistingFile);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     std::vector<GuardedInput> guarded;

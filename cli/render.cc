@@ -65,7 +65,7 @@ int RunRender(int argc, char** argv) {
   app.add_option("--sheet", sheet, "Frames on the contact sheet")->check(CLI::Range(1, 256));
   app.add_option("--columns", columns, "Contact-sheet columns")->check(CLI::Range(1, 64));
   app.add_option("--size", size, "Frame size WxH");
-  app.add_option("--fps", fps, "Video frame rate (default: the sequence's)");
+  app.add_option("--fps", fps, "Video frame rate (default: the sequence's)")->default_str("");
   app.add_option("--compare", compare, "Another .h5: a sequence of the same class beside it");
   app.add_option("--yaw", options.camera.yaw_deg, "Camera yaw, degrees");
   app.add_option("--pitch", options.camera.pitch_deg, "Camera pitch, degrees");

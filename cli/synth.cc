@@ -15,7 +15,9 @@ int RunSynth(int argc, char** argv) {
                "dsag synth");
   CommonOptions common;
   std::string out, format, config, joblib_variant;
-  int classes = 0, per_class = 0, seed = 0;
+  // The help shows the real defaults; a flag overrides the config only when given.
+  const prep::SynthCorpusOptions defaults;
+  int classes = defaults.classes, per_class = defaults.per_class, seed = defaults.seed;
   bool force = false;
   AddCommonOptions(&app, &common);
   app.add_option("--out", out, "Output folder (must be empty unless --force)")->required();
@@ -23,11 +25,11 @@ int RunSynth(int argc, char** argv) {
       ->required()
       ->check(CLI::IsMember({"expose", "vibe"}));
   app.add_option("--config", config, "YAML config (configs/synth.yaml lists every knob)");
-  app.add_option("--classes", classes, "Action classes, 1..120 (default 20)")
+  app.add_option("--classes", classes, "Action classes, 1..120")
       ->check(CLI::Range(1, 120));
-  app.add_option("--per-class", per_class, "Sequences per class (default 12)")
+  app.add_option("--per-class", per_class, "Sequences per class")
       ->check(WholeAtLeast(1));
-  app.add_option("--seed", seed, "Random seed (default 0)")->check(WholeAtLeast(0));
+  app.add_option("--seed", seed, "Random seed")->check(WholeAtLeast(0));
   app.add_option(
          "--joblib-variant", joblib_variant,
          "vibe: old = protocol 3 unaligned (joblib 0.14, default), new = protocol 4 aligned")

@@ -15,19 +15,22 @@ int RunValidate(int argc, char** argv) {
   bool json = false;
   AddCommonOptions(&app, &common);
   app.add_option("files", paths, "dsag .h5 files")->required();
-  app.add_flag("--json", json, "Print one JSON object per file");
+  app.add_flag("--json", json,
+               "Print one JSON object: {\"ok\": all sound, \"files\": {PATH: {\"ok\", \"problems\"}}}");
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     bool all_ok = true;
+    // One document on stdout, however many files.
+    nlohmann::ordered_json files = nlohmann::ordered_json::object();
     for (const auto& path : paths) {
       const auto report = formats::ValidateDataset(path);
       all_ok = all_ok && report.ok;
       if (json)
-        PrintJson(nlohmann::ordered_json{
-            {"file", path}, {"ok", report.ok}, {"problems", report.problems}});
+        files[path] = {{"ok", report.ok}, {"problems", report.problems}};
       else
         (report.ok ? std::cout : std::cerr) << report.Summary() << "\n";
     }
+    if (json) PrintJson(nlohmann::ordered_json{{"ok", all_ok}, {"files", files}});
     return all_ok ? kExitOk : kExitBadInput;
   });
 }

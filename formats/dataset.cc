@@ -505,10 +505,13 @@ void WriteDatasetStreaming(const std::string& path, const core::Dataset& metadat
     throw core::UsageError("DatasetWriteOptions: " + e);
   CheckWritable(path, metadata);
   TempFile temp(path + ".tmp-" + RandomSuffix());
-  {
+  try {
     h5::File file = h5::File::Create(temp.path());
     WriteContents(file, path, metadata, has_rotations, source, options);
     file.Close();
+  } catch (const core::EnvironmentError& e) {
+    // Name the file the user asked for; the temp file is removed.
+    throw core::EnvironmentError(path, e.error_number(), "writing " + temp.path());
   }
   Sync(temp.path(), path);
   const ValidationReport report = ValidateDataset(temp.path());

@@ -37,7 +37,19 @@ TEST_F(DatasetCommandsTest, ValidateRejectsATruncatedFileWithAReason) {
   EXPECT_EQ(r.exit_code, 1);
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_FALSE(j["ok"].get<bool>());
-  ASSERT_FALSE(j["problems"].empty());
+  ASSERT_FALSE(j["files"][path_]["problems"].empty());
+}
+
+TEST_F(DatasetCommandsTest, ValidateOfSeveralFilesPrintsOneJsonDocument) {
+  const std::string copy = dir_.File("copy.h5");
+  std::filesystem::copy_file(path_, copy);
+  std::filesystem::resize_file(copy, std::filesystem::file_size(copy) / 2);
+  const auto r = RunDsag({"validate", "--json", path_, copy});
+  EXPECT_EQ(r.exit_code, 1);
+  const auto j = nlohmann::json::parse(r.out);  // One document: no "extra data".
+  EXPECT_FALSE(j["ok"].get<bool>());
+  EXPECT_TRUE(j["files"][path_]["ok"].get<bool>());
+  EXPECT_FALSE(j["files"][copy]["ok"].get<bool>());
 }
 
 TEST_F(DatasetCommandsTest, ValidateReportsAMissingFile) {

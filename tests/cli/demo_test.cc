@@ -13,8 +13,11 @@ namespace {
 TEST(DemoTest, QuickRunsTheDataPathAndWritesItsReport) {
   TempDir dir;
   const std::string out = dir.File("demo");
-  const auto r = RunDsag({"demo", "--quick", "--out", out, "--classes", "2", "--per-class", "6", "-q"});
+  const auto r = RunDsag(
+      {"demo", "--quick", "--out", out, "--classes", "2", "--per-class", "6", "-q", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  // stdout is the report and nothing else.
+  EXPECT_EQ(nlohmann::json::parse(r.out), nlohmann::json::parse(std::ifstream(out + "/report.json")));
   std::ifstream in(out + "/report.json");
   const auto j = nlohmann::json::parse(in);
   EXPECT_TRUE(j["validate"]["ok"].get<bool>());
