@@ -6,6 +6,7 @@ namespace dsag::cli {
 
 int RunVersion(int argc, char** argv);
 int RunInspect(int argc, char** argv);
+int RunTopology(int argc, char** argv);
 int RunValidate(int argc, char** argv);
 int RunDemo(int argc, char** argv);
 int RunSynth(int argc, char** argv);

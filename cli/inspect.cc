@@ -26,10 +26,17 @@ nlohmann::ordered_json ToJson(const formats::DatasetSummary& s) {
                   {"median", s.lengths.median},
                   {"mean", s.lengths.mean},
                   {"max", s.lengths.max}};
-  for (const auto& [fps, n] : s.fps) j["fps"][std::to_string(fps)] = n;
+  for (const auto& [fps, n] : s.fps) j["fps"][formats::FpsKey(fps)] = n;
   for (const auto& [p, n] : s.actors) j["actors"][std::to_string(p)] = n;
+  // The classes present; the class table's empty ones are counted.
+  j["num_classes"] = s.class_names.size();
   j["classes"] = nlohmann::ordered_json::array();
+  int64_t empty = 0;
   for (size_t c = 0; c < s.class_names.size(); ++c) {
+    if (s.per_class[c] == 0) {
+      ++empty;
+      continue;
+    }
     nlohmann::ordered_json k = {{"label", c},
                                 {"name", s.class_names[c]},
                                 {"source_id", s.class_source_ids[c]},
@@ -38,6 +45,10 @@ nlohmann::ordered_json ToJson(const formats::DatasetSummary& s) {
       k["splits"][name] = {{"train", table[c][0]}, {"test", table[c][1]}};
     j["classes"].push_back(k);
   }
+  j["empty_classes"] = empty;
+  for (const auto& [name, t] : formats::SplitTotals(s))
+    j["split_totals"][name] = {{"train", t[0]}, {"test", t[1]},
+                               {"unassigned", s.num_sequences - t[0] - t[1]}};
   j["columns"] = s.columns;
   j["rejects"] = {{"total", s.num_rejects}, {"by_reason", s.rejects_by_reason}};
   return j;

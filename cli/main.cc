@@ -82,6 +82,8 @@ const std::vector<Command>& Commands() {
        "summary of a dataset file (classes, splits, lengths)"},
       {"validate", Companion::kCore, DSAG_CORE(RunValidate),
        "full integrity check of a dataset file"},
+      {"topology", Companion::kCore, DSAG_CORE(RunTopology),
+       "joint names and parents of smplh52 | smplx55 | smpl24 | ntu25"},
       {"render", Companion::kRender, DSAG_RENDER(RunRender),
        "sequences as MP4 videos or contact-sheet PNGs"},
       {"synth", Companion::kCore, DSAG_CORE(RunSynth),

@@ -48,15 +48,19 @@ int RunMetrics(int argc, char** argv) {
 
   metrics::FidFiles fid_files;
   metrics::FrechetOptions fid;
-  CLI::App* fid_app = app.add_subcommand("fid", "Frechet distance of features or saved stats");
+  CLI::App* fid_app = app.add_subcommand(
+      "fid", "Frechet distance of features or saved stats: fid [--real] A [--generated] B");
+  std::vector<std::string> fid_positional;
   fid_app->add_option("--real", fid_files.real, "Ground truth: features (N,D) .npy or stats .npz")
-      ->required()
       ->check(CLI::ExistingFile);
   fid_app->add_option("--generated", fid_files.generated, "Features .npy or stats .npz")
-      ->required()
       ->check(CLI::ExistingFile);
+  fid_app->add_option("INPUTS", fid_positional, "The same as --real then --generated (pytorch-fid's order)")
+      ->check(CLI::ExistingFile)
+      ->expected(0, 2);
   fid_app->add_option("--save-stats", fid_files.save_stats,
-                      "Write the real set's mu/sigma .npz (never overwrites)");
+                      "Write the real set's mu/sigma .npz (never overwrites); with one input, "
+                      "only that");
   fid_app->add_option("--eps", fid.eps, "Diagonal offset of the retry");
 
   std::string features, labels;
@@ -158,12 +162,32 @@ int RunMetrics(int argc, char** argv) {
       else
         std::cout << metrics::MmdText(result, mmd);
     } else if (fid_app->parsed()) {
+      for (const std::string& p : fid_positional) {
+        if (fid_files.real.empty())
+          fid_files.real = p;
+        else if (fid_files.generated.empty())
+          fid_files.generated = p;
+        else
+          throw core::UsageError("metrics fid: give two inputs (real, then generated), found more");
+      }
+      if (fid_files.real.empty())
+        throw core::UsageError("metrics fid: give the real input (--real A or the first INPUT)");
       std::optional<OutputGuard> guard;
       if (fid_app->count("--save-stats"))
         guard.emplace(std::vector<GuardedOutput>{{fid_files.save_stats, "--save-stats"}},
                       std::vector<GuardedInput>{{fid_files.real, "--real"},
                                                 {fid_files.generated, "--generated"}});
       const metrics::FidRun run = metrics::FidFromFiles(fid_files, fid);
+      if (run.stats_only) {
+        if (json)
+          PrintJson(nlohmann::ordered_json{{"saved_stats", fid_files.save_stats},
+                                           {"n", run.real.count},
+                                           {"dim", run.real.mu.size()}});
+        else
+          std::cout << "wrote " << fid_files.save_stats << ": mu and sigma of " << run.real.count
+                    << " features of D = " << run.real.mu.size() << "\n";
+        return kExitOk;
+      }
       if (json)
         PrintJson(metrics::FrechetJson(run.result, run.real, run.generated));
       else

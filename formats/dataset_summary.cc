@@ -54,6 +54,25 @@ DatasetSummary Summarize(const DatasetReader& reader) {
   return s;
 }
 
+std::map<std::string, std::array<int64_t, 2>> SplitTotals(const DatasetSummary& s) {
+  std::map<std::string, std::array<int64_t, 2>> out;
+  for (const auto& [name, table] : s.splits) {
+    std::array<int64_t, 2> t = {0, 0};
+    for (const auto& row : table) {
+      t[0] += row[0];
+      t[1] += row[1];
+    }
+    out[name] = t;
+  }
+  return out;
+}
+
+std::string FpsKey(double fps) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.10g", fps);
+  return text;
+}
+
 std::string FormatSummary(const DatasetSummary& s) {
   std::ostringstream o;
   char line[512];
@@ -70,7 +89,7 @@ std::string FormatSummary(const DatasetSummary& s) {
                 static_cast<long long>(s.lengths.max));
   o << line;
   o << "  fps         ";
-  for (const auto& [fps, n] : s.fps) o << " " << fps << " (" << n << ")";
+  for (const auto& [fps, n] : s.fps) o << " " << FpsKey(fps) << " (" << n << ")";
   o << "\n  actors      ";
   for (const auto& [p, n] : s.actors) o << " " << p << " (" << n << ")";
   o << "\n";
@@ -82,26 +101,51 @@ std::string FormatSummary(const DatasetSummary& s) {
   o << "  rejects      " << s.num_rejects;
   for (const auto& [reason, n] : s.rejects_by_reason) o << ", " << reason << " " << n;
   o << "\n\n";
-  // Per-class table with train/test columns for every split.
-  std::snprintf(line, sizeof(line), "  %5s %6s  %-32s %7s", "label", "source", "class", "total");
+  // Per-class table of the classes present, with train/test columns for
+  // every split and a totals row; names are never cut.
+  size_t width = 5;
+  int64_t empty = 0;
+  for (size_t c = 0; c < s.class_names.size(); ++c) {
+    if (s.per_class[c] == 0) {
+      ++empty;
+      continue;
+    }
+    width = std::max(width, s.class_names[c].size());
+  }
+  const int w = static_cast<int>(width);
+  std::snprintf(line, sizeof(line), "  %5s %6s  %-*s %7s", "label", "source", w, "class", "total");
   o << line;
   for (const auto& [name, table] : s.splits) {
-    std::snprintf(line, sizeof(line), " %9s", (name + ":tr/te").c_str());
+    std::snprintf(line, sizeof(line), " %11s", (name + ":tr/te").c_str());
     o << line;
   }
   o << "\n";
   for (size_t c = 0; c < s.class_names.size(); ++c) {
-    std::snprintf(line, sizeof(line), "  %5zu %6d  %-32.32s %7lld", c,
-                  c < s.class_source_ids.size() ? s.class_source_ids[c] : -1,
-                  s.class_names[c].c_str(), static_cast<long long>(s.per_class[c]));
+    if (s.per_class[c] == 0) continue;
+    std::snprintf(line, sizeof(line), "  %5zu %6d  ", c,
+                  c < s.class_source_ids.size() ? s.class_source_ids[c] : -1);
+    o << line << s.class_names[c] << std::string(width - s.class_names[c].size(), ' ');
+    std::snprintf(line, sizeof(line), " %7lld", static_cast<long long>(s.per_class[c]));
     o << line;
     for (const auto& [name, table] : s.splits) {
-      std::snprintf(line, sizeof(line), " %4lld/%-4lld", static_cast<long long>(table[c][0]),
+      std::snprintf(line, sizeof(line), " %5lld/%-5lld", static_cast<long long>(table[c][0]),
                     static_cast<long long>(table[c][1]));
       o << line;
     }
     o << "\n";
   }
+  std::snprintf(line, sizeof(line), "  %5s %6s  %-*s %7lld", "", "", w, "total",
+                static_cast<long long>(s.num_sequences));
+  o << line;
+  for (const auto& [name, totals] : SplitTotals(s)) {
+    std::snprintf(line, sizeof(line), " %5lld/%-5lld", static_cast<long long>(totals[0]),
+                  static_cast<long long>(totals[1]));
+    o << line;
+  }
+  o << "\n";
+  if (empty > 0)
+    o << "  (" << empty << " of the " << s.class_names.size()
+      << " classes of the class table have no sequence and are not listed)\n";
   return o.str();
 }
 

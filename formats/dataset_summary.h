@@ -43,7 +43,13 @@ struct DatasetSummary {
 
 DatasetSummary Summarize(const DatasetReader& reader);
 
-// Human-readable multi-line text of a summary.
+// Per split, the [train, test] totals over all classes.
+std::map<std::string, std::array<int64_t, 2>> SplitTotals(const DatasetSummary& summary);
+// A frame rate as a short text key: 30, 29.97 (not "30.000000").
+std::string FpsKey(double fps);
+
+// Human-readable multi-line text of a summary: the classes present (full
+// names, per split train/test, a totals row) and a count of the empty ones.
 std::string FormatSummary(const DatasetSummary& summary);
 
 }  // namespace dsag::formats

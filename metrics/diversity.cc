@@ -44,16 +44,14 @@ DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
           fmt::format("label {} at index {} is outside [0, {})", label, i, classes));
     ++members[label];
   }
+  // Classes without a sample are left out of multimodality (the reference
+  // would loop forever on them) and listed.
+  DiversityResult result;
   for (int64_t c = 0; c < classes; ++c)
-    if (members[c] == 0)
-      throw core::InputError(
-          label_file, "labels",
-          fmt::format("class {} of 0..{} has no sample; multimodality needs every class "
-                      "(pass the real class count, with labels 0..C-1)",
-                      c, classes - 1));
+    if (members[c] == 0) result.absent_classes.push_back(c);
+  const int64_t present = classes - static_cast<int64_t>(result.absent_classes.size());
 
   LegacyRandomState random(static_cast<uint32_t>(options.seed));
-  DiversityResult result;
   result.n = n;
   result.num_classes = classes;
   auto draw = [&] {
@@ -74,7 +72,8 @@ DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
   result.diversity = diversity / options.diversity_pairs;
 
   std::vector<int64_t> quotas(classes, options.multimodality_pairs);
-  int64_t open = classes;  // Classes whose quota is not spent.
+  for (const int64_t c : result.absent_classes) quotas[c] = 0;
+  int64_t open = present;  // Classes whose quota is not spent.
   double multimodality = 0.0;
   while (open > 0) {
     const int64_t i = draw();
@@ -82,11 +81,14 @@ DiversityResult ComputeDiversity(const Eigen::Ref<const RowMatrix>& features,
     if (quotas[label] == 0) continue;
     int64_t j = draw();
     while (labels[j] != label) j = draw();
+    // A class of one sample pairs it with itself, as the reference does.
+    result.self_pairs += i == j;
     if (--quotas[label] == 0) --open;
     multimodality += distance(i, j);
   }
+  result.classes_scored = present;
   result.multimodality =
-      multimodality / (static_cast<double>(options.multimodality_pairs) * classes);
+      multimodality / (static_cast<double>(options.multimodality_pairs) * present);
   if (!std::isfinite(result.diversity) || !std::isfinite(result.multimodality))
     throw core::InputError(source, "features",
                            "distances between these features exceed double precision's range "

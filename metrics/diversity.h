@@ -28,11 +28,16 @@ struct DiversityResult {
   int64_t n = 0;
   int64_t num_classes = 0;
   int64_t draws = 0;  // randint calls made in total (diagnostic).
+  int64_t classes_scored = 0;           // Classes with samples: multimodality's classes.
+  std::vector<int64_t> absent_classes;  // Classes 0..C-1 without a sample, left out.
+  int64_t self_pairs = 0;               // Multimodality pairs that drew one sample twice.
 };
 
-// Features are (N, D) rows, labels (N,) in [0, C). Every class 0..C-1 must
-// occur (the reference loops forever otherwise): a missing one, a label out of
-// range or a length mismatch is a core::InputError naming `labels_source` (or
+// Features are (N, D) rows, labels (N,) in [0, C). Multimodality is over the
+// classes that occur (the reference loops forever on an absent one; those are
+// listed in absent_classes); a class of one sample pairs it with itself, as
+// the reference does (counted in self_pairs). A label out of range or a
+// length mismatch is a core::InputError naming `labels_source` (or
 // `source` when that is "") and the index. Distances are Euclidean, in
 // float64, computed without overflow (features of 1e200 are fine); a mean
 // beyond double's range is an InputError naming `source`.

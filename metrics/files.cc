@@ -1,5 +1,7 @@
 #include "metrics/files.h"
 
+#include <spdlog/spdlog.h>
+
 #include <filesystem>
 
 #include "core/error.h"
@@ -31,7 +33,24 @@ FidRun FidFromFiles(const FidFiles& files, const FrechetOptions& options) {
                            "exists; statistics are never overwritten (remove it first)");
   FidRun run;
   run.real = LoadGaussianStats(files.real);
+  const auto warn_rank = [](const GaussianStats& s, const std::string& name) {
+    if (s.count > 0 && s.count <= s.mu.size())
+      spdlog::warn("{}: N = {} features of D = {}: the covariance is rank-deficient (N <= D); "
+                   "the FID is unreliable, use more samples",
+                   name, s.count, s.mu.size());
+  };
+  warn_rank(run.real, files.real);
+  if (files.generated.empty()) {
+    // pytorch-fid's --save-stats habit: one input, its statistics only.
+    if (files.save_stats.empty())
+      throw core::UsageError("give --generated (or a second input), or --save-stats to save the "
+                             "statistics of one input");
+    SaveGaussianStats(files.save_stats, run.real);
+    run.stats_only = true;
+    return run;
+  }
   run.generated = LoadGaussianStats(files.generated);
+  warn_rank(run.generated, files.generated);
   run.result = FrechetDistance(run.real, run.generated, options, files.real, files.generated);
   if (!files.save_stats.empty()) SaveGaussianStats(files.save_stats, run.real);
   return run;

@@ -32,9 +32,11 @@ struct FidRun {
   GaussianStats real;
   GaussianStats generated;
   FrechetResult result;
+  bool stats_only = false;  // No generated input: the real statistics were saved, no FID.
 };
 
-// Refuses an existing save_stats path before reading anything.
+// Refuses an existing save_stats path before reading anything. Without
+// `generated`, saves the real side's statistics only (needs save_stats).
 FidRun FidFromFiles(const FidFiles& files, const FrechetOptions& options);
 
 // Features (N, D) and labels (N,) .npy files.

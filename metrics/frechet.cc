@@ -162,6 +162,14 @@ FrechetResult FrechetDistance(const GaussianStats& real, const GaussianStats& ge
   result.trace_sqrt = root->trace;
   result.fid =
       result.mean_term + real.sigma.trace() + generated.sigma.trace() - 2.0 * result.trace_sqrt;
+  // Identical inputs give -1e-12 or so: rounding of a distance that is 0.
+  // With both covariances semi-definite the distance is >= 0, so a negative
+  // result is rounding; it is reported as 0 (raw value kept).
+  result.raw_fid = result.fid;
+  if (result.fid < 0.0) {
+    result.fid = 0.0;
+    result.clamped = true;
+  }
   return result;
 }
 

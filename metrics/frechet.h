@@ -45,6 +45,8 @@ struct FrechetResult {
   double trace_sqrt = 0.0;  // tr sqrt(S1 S2) as used.
   bool eps_retry = false;   // The eps * I retry was needed.
   double imaginary = 0.0;   // sqrt(-min eigenvalue) where negative, else 0.
+  double raw_fid = 0.0;     // The formula's value before clamping.
+  bool clamped = false;     // raw_fid was negative (rounding) and fid is 0.
 };
 
 // Throws core::InputError when dimensions differ, a covariance is not square,

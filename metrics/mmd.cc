@@ -445,12 +445,21 @@ MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
   std::map<int64_t, std::pair<size_t, size_t>> counts;
   for (const auto& [label, rows] : real_groups) counts[label].first = rows.size();
   for (const auto& [label, rows] : generated_groups) counts[label].second = rows.size();
-  for (const auto& [label, count] : counts)
-    if (count.first == 0 || count.second == 0)
-      throw core::InputError(
-          count.first == 0 ? rl : gl, "labels",
-          fmt::format("class {} is empty on one side: {} real and {} generated sequences", label,
-                      count.first, count.second));
+  // A class present on one side only has no pair to compare: it is left out
+  // of the breakdown (and of sagcn's mean) and listed.
+  for (auto it = counts.begin(); it != counts.end();) {
+    if (it->second.first == 0 || it->second.second == 0) {
+      result.one_sided.push_back({it->first, static_cast<int64_t>(it->second.first),
+                                  static_cast<int64_t>(it->second.second)});
+      it = counts.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  if (counts.empty())
+    throw core::InputError(gl, "labels",
+                           fmt::format("no class occurs in both {} and {}: nothing to compare",
+                                       rl, gl));
   for (const auto& [label, count] : counts) {
     size_t n_real = count.first, n_generated = count.second;
     if (sagcn) {

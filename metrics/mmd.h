@@ -98,6 +98,14 @@ struct MmdResult {
   int64_t dim = 0;                // Values per frame.
   bool per_class = false;         // true: mmd_a / mmd_s are means over classes.
   std::vector<ClassMmd> classes;  // Filled when labels were given, in label order.
+  // Classes present on one side only (label, real count, generated count):
+  // left out of `classes` and of sagcn's mean over classes.
+  struct OneSided {
+    int64_t label = 0;
+    int64_t n_real = 0;
+    int64_t n_generated = 0;
+  };
+  std::vector<OneSided> one_sided;
   MmdCurves pooled_curves;        // dsag pooled run: per-bandwidth estimates.
 };
 
@@ -105,8 +113,9 @@ struct MmdResult {
 // optional (empty = no labels; both or neither). With labels, sagcn scores each
 // class (first max_per_class of each, in order) and averages; dsag scores the
 // pooled sets as its reference does and adds a per-class breakdown. Classes are
-// the labels that occur; a class present on one side only, or per-class counts
-// that differ, is a core::InputError naming the class; `real_name` and
+// the labels that occur on both sides; a class present on one side only is
+// left out and listed in one_sided (an InputError when no class is on both);
+// per-class counts that differ are a core::InputError naming the class; `real_name` and
 // `generated_name` name the sources in messages.
 MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
                      const std::vector<int64_t>& real_labels,

@@ -51,6 +51,12 @@ nlohmann::ordered_json MmdJson(const MmdResult& result, const MmdOptions& option
     }
     out["classes"] = classes;
   }
+  if (!result.one_sided.empty()) {
+    nlohmann::ordered_json left = nlohmann::ordered_json::array();
+    for (const auto& c : result.one_sided)
+      left.push_back({{"label", c.label}, {"n_real", c.n_real}, {"n_generated", c.n_generated}});
+    out["classes_left_out"] = left;
+  }
   return out;
 }
 
@@ -70,6 +76,9 @@ std::string MmdText(const MmdResult& result, const MmdOptions& options) {
                          options.compute_a ? Finite(c.mmd_a, "class mmd_a") : 0.0,
                          options.compute_s ? Finite(c.mmd_s, "class mmd_s") : 0.0);
   }
+  for (const auto& c : result.one_sided)
+    out += fmt::format("class {} left out: {} real and {} generated sequences (on one side only)\n",
+                       c.label, c.n_real, c.n_generated);
   return out;
 }
 
@@ -84,6 +93,8 @@ nlohmann::ordered_json FrechetJson(const FrechetResult& result, const GaussianSt
   out["trace_sqrt"] = Finite(result.trace_sqrt, "trace_sqrt");
   out["eps_retry"] = result.eps_retry;
   out["imaginary"] = Finite(result.imaginary, "imaginary");
+  out["clamped_at_zero"] = result.clamped;
+  out["raw_fid"] = Finite(result.raw_fid, "raw_fid");
   out["route"] = "symmetric_eigen";
   return out;
 }
@@ -94,6 +105,9 @@ std::string FrechetText(const FrechetResult& result, const GaussianStats& real,
   out += fmt::format("D {}; N real {}, generated {} (0: saved statistics); |mu1-mu2|^2 {:.6g}\n",
                      real.mu.size(), real.count, generated.count, result.mean_term);
   if (result.eps_retry) out += "note: needed the eps * I retry (singular product)\n";
+  if (result.clamped)
+    out += fmt::format("note: the formula gave {:.3g} (rounding of a zero distance); reported as 0\n",
+                       result.raw_fid);
   return out;
 }
 
@@ -104,6 +118,9 @@ nlohmann::ordered_json DiversityJson(const DiversityResult& result,
   out["multimodality"] = Finite(result.multimodality, "multimodality");
   out["n"] = result.n;
   out["num_classes"] = result.num_classes;
+  out["classes_scored"] = result.classes_scored;
+  out["absent_classes"] = result.absent_classes;
+  out["self_pairs"] = result.self_pairs;
   out["seed"] = options.seed;
   out["diversity_pairs"] = options.diversity_pairs;
   out["multimodality_pairs"] = options.multimodality_pairs;
@@ -117,6 +134,15 @@ std::string DiversityText(const DiversityResult& result, const DiversityOptions&
   out += fmt::format("N {}, {} classes; seed {} (NumPy RandomState); {} pairs, {} per class\n",
                      result.n, result.num_classes, options.seed, options.diversity_pairs,
                      options.multimodality_pairs);
+  if (!result.absent_classes.empty()) {
+    std::string absent;
+    for (const int64_t c : result.absent_classes) absent += (absent.empty() ? "" : ", ") + std::to_string(c);
+    out += fmt::format("multimodality over the {} classes present; no sample of class {}\n",
+                       result.classes_scored, absent);
+  }
+  if (result.self_pairs > 0)
+    out += fmt::format("{} multimodality pair(s) drew one sample twice (a class of one sample)\n",
+                       result.self_pairs);
   return out;
 }
 

@@ -22,7 +22,7 @@ endif()
 
 # The docs' examples run as tests: every ```sh and ```python block of a page,
 # in order, in one fresh folder (tests/docs/snippets_test.sh).
-set(DSAG_SNIPPET_DOCS "")
+set(DSAG_SNIPPET_DOCS FORMAT)  # reads a small prep output with h5py
 if(DSAG_WITH_TORCH)
   list(APPEND DSAG_SNIPPET_DOCS METRICS)  # trains a classifier
   list(APPEND DSAG_SNIPPET_DOCS MODEL)    # trains a generator
@@ -39,3 +39,8 @@ add_test(NAME robustness
          COMMAND ${DSAG_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/robustness/robustness_test.py
                  $<TARGET_FILE_DIR:dsag>)
 set_tests_properties(robustness PROPERTIES TIMEOUT 900)
+
+# docs/TOPOLOGY.md's tables are `dsag topology --markdown` (from core's tables).
+add_test(NAME docs_TOPOLOGY_tables
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/topology_test.sh $<TARGET_FILE:dsag>
+                 ${CMAKE_SOURCE_DIR}/docs/TOPOLOGY.md)

@@ -78,8 +78,41 @@ TEST_F(DatasetCommandsTest, InspectCountsClassesSplitsAndRejects) {
   EXPECT_EQ(j["classes"][0]["splits"]["xsub"]["test"], 1);
   EXPECT_EQ(j["rejects"]["total"], 1);
   EXPECT_EQ(j["rejects"]["by_reason"]["too_short"], 1);
+  EXPECT_EQ(j["empty_classes"], 0);
+  int64_t train = 0, test = 0;
+  for (const auto& k : j["classes"]) {
+    train += k["splits"]["xsub"]["train"].get<int64_t>();
+    test += k["splits"]["xsub"]["test"].get<int64_t>();
+  }
+  EXPECT_EQ(j["split_totals"]["xsub"]["train"], train);
+  EXPECT_EQ(j["split_totals"]["xsub"]["test"], test);
+  for (const auto& [fps, n] : j["fps"].items())
+    EXPECT_EQ(fps.find('.'), std::string::npos) << fps;  // "30", not "30.000000".
   const auto text = RunDsag({"inspect", path_});
   EXPECT_NE(text.out.find("shake hands"), std::string::npos) << text.out;
+}
+
+TEST_F(DatasetCommandsTest, InspectListsTheClassesPresentWithFullNames) {
+  core::Dataset d = TinyDataset();
+  const std::string long_name = "a class name well beyond thirty-two characters, kept whole";
+  d.class_names.push_back(long_name);
+  d.class_source_ids.push_back(90);
+  d.class_names.push_back("never seen");
+  d.class_source_ids.push_back(91);
+  d.sequences[0].label = 3;
+  const std::string path = dir_.File("wide.h5");
+  formats::WriteDataset(path, d);
+  const auto r = RunDsag({"inspect", "--json", path});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["num_classes"], 5);
+  EXPECT_EQ(j["empty_classes"], 1);
+  for (const auto& k : j["classes"]) EXPECT_NE(k["name"], "never seen");
+  const auto text = RunDsag({"inspect", path});
+  EXPECT_NE(text.out.find(long_name), std::string::npos) << text.out;
+  EXPECT_EQ(text.out.find("never seen"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("1 of the 5 classes"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find(" total"), std::string::npos) << text.out;
 }
 
 TEST_F(DatasetCommandsTest, RenderWritesAContactSheetOfTheRequestedLayout) {

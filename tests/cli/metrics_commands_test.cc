@@ -67,6 +67,55 @@ TEST(MetricsCommandsTest, FidFromSavedStatsEqualsFidFromFeatures) {
   EXPECT_EQ(again.exit_code, 1);
 }
 
+TEST(MetricsCommandsTest, FidTakesPytorchFidHabits) {
+  TempDir dir;
+  std::mt19937 rng(8);
+  std::normal_distribution<double> n(0, 1);
+  std::vector<double> real(100 * 3), few(3 * 6);
+  for (auto& x : real) x = n(rng);
+  for (auto& x : few) x = n(rng);
+  formats::WriteNpy(dir.File("real.npy"), formats::NpyArray::FromDouble({100, 3}, real));
+  formats::WriteNpy(dir.File("few.npy"), formats::NpyArray::FromDouble({3, 6}, few));
+  // Positional inputs, as pytorch-fid takes them.
+  const auto positional = Json(
+      RunDsag({"metrics", "fid", dir.File("real.npy"), dir.File("real.npy"), "--json"}));
+  // Identical inputs: 0, not -1e-12.
+  EXPECT_EQ(positional["fid"].get<double>(), 0.0);
+  EXPECT_GE(positional["fid"].get<double>(), 0.0);
+  EXPECT_LE(std::abs(positional["raw_fid"].get<double>()), 1e-9);
+  // One input with --save-stats: only its statistics.
+  const auto saved = Json(RunDsag({"metrics", "fid", dir.File("real.npy"), "--save-stats",
+                                   dir.File("s.npz"), "--json"}));
+  EXPECT_EQ(saved["n"], 100);
+  EXPECT_EQ(saved["dim"], 3);
+  const auto z = formats::ReadNpz(dir.File("s.npz"));
+  EXPECT_EQ(z.at("sigma").shape, (std::vector<int64_t>{3, 3}));
+  // One input without --save-stats is a usage error.
+  EXPECT_EQ(RunDsag({"metrics", "fid", dir.File("real.npy")}).exit_code, 1);
+  // N <= D: a warning naming N and D.
+  const auto rank = RunDsag({"metrics", "fid", dir.File("few.npy"), dir.File("few.npy")});
+  EXPECT_EQ(rank.exit_code, 0) << rank.err;
+  EXPECT_NE(rank.err.find("N = 3 features of D = 6"), std::string::npos) << rank.err;
+}
+
+TEST(MetricsCommandsTest, DiversityOverTheClassesPresent) {
+  // action2motion's real labels lack some classes: score the ones present.
+  TempDir dir;
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0, 1);
+  std::vector<double> f(30 * 4);
+  for (auto& x : f) x = n(rng);
+  std::vector<int64_t> labels(30);
+  for (int i = 0; i < 30; ++i) labels[i] = 1 + i % 3;  // Classes 1..3 of 0..4.
+  formats::WriteNpy(dir.File("f.npy"), formats::NpyArray::FromDouble({30, 4}, f));
+  formats::WriteNpy(dir.File("l.npy"), formats::NpyArray::FromInt64({30}, labels));
+  const auto j = Json(RunDsag({"metrics", "diversity", "--features", dir.File("f.npy"), "--labels",
+                               dir.File("l.npy"), "--num-classes", "5", "--json"}));
+  EXPECT_EQ(j["classes_scored"], 3);
+  EXPECT_EQ(j["absent_classes"], (std::vector<int64_t>{0, 4}));
+  EXPECT_GT(j["multimodality"].get<double>(), 0.0);
+}
+
 TEST(MetricsCommandsTest, DiversityIsReproducibleForASeed) {
   TempDir dir;
   std::vector<double> f(60 * 3);

@@ -118,17 +118,37 @@ TEST(DiversityTest, SameSeedSameNumbersOtherSeedOtherNumbers) {
   EXPECT_NE(a.diversity, c.diversity);
 }
 
-TEST(DiversityTest, RejectsEmptyClassOutOfRangeLabelAndLengthMismatch) {
+TEST(DiversityTest, AbsentClassesAreLeftOutAndListed) {
+  // action2motion's real labels lack classes 0 and 10 of 12: the reference
+  // loops forever; here multimodality is over the classes present, drawing
+  // exactly what the reference draws for them.
   const RowMatrix features = RandomRows(6, 3, 14);
   DiversityOptions options;
   options.num_classes = 4;
-  try {
-    ComputeDiversity(features, {0, 1, 2, 0, 1, 2}, options, "feats.npy");
-    FAIL() << "expected InputError";
-  } catch (const core::InputError& e) {
-    EXPECT_EQ(e.source(), "feats.npy");
-    EXPECT_NE(std::string(e.what()).find("class 3"), std::string::npos) << e.what();
-  }
+  const DiversityResult four = ComputeDiversity(features, {0, 1, 2, 0, 1, 2}, options, "feats.npy");
+  options.num_classes = 3;
+  const DiversityResult three = ComputeDiversity(features, {0, 1, 2, 0, 1, 2}, options, "feats.npy");
+  EXPECT_EQ(four.absent_classes, std::vector<int64_t>{3});
+  EXPECT_EQ(four.classes_scored, 3);
+  EXPECT_EQ(four.num_classes, 4);
+  EXPECT_DOUBLE_EQ(four.multimodality, three.multimodality);
+  EXPECT_DOUBLE_EQ(four.diversity, three.diversity);
+  EXPECT_TRUE(three.absent_classes.empty());
+}
+
+TEST(DiversityTest, AClassOfOneSamplePairsItWithItself) {
+  const RowMatrix features = RandomRows(7, 3, 15);
+  DiversityOptions options;
+  const DiversityResult r = ComputeDiversity(features, {0, 0, 0, 1, 1, 1, 2}, options);
+  // Every one of class 2's 20 pairs is (6, 6), at distance 0.
+  EXPECT_GE(r.self_pairs, options.multimodality_pairs);
+  EXPECT_EQ(r.classes_scored, 3);
+}
+
+TEST(DiversityTest, RejectsOutOfRangeLabelAndLengthMismatch) {
+  const RowMatrix features = RandomRows(6, 3, 14);
+  DiversityOptions options;
+  options.num_classes = 4;
   try {
     ComputeDiversity(features, {0, 1, 2, 0, 9, 2}, options, "feats.npy");
     FAIL() << "expected InputError";

@@ -278,17 +278,34 @@ TEST(MmdTest, RejectsFrameOrJointMismatch) {
   EXPECT_THROW(ComputeMmd({x, 2}, {z, 2}, {}, {}, options), core::InputError);
 }
 
-TEST(MmdTest, RejectsClassMissingOnOneSideAndUnequalClassCounts) {
+TEST(MmdTest, ClassesOnOneSideAreLeftOutAndListed) {
   const RowMatrix x = RandomRows(4, 6, 1), y = RandomRows(4, 6, 2);
   MmdOptions options;
   options.variant = MmdVariant::kSagcn;
+  const MmdResult r = ComputeMmd({x, 2}, {y, 2}, {0, 0, 1, 1}, {0, 0, 2, 2}, options, "r", "g");
+  ASSERT_EQ(r.classes.size(), 1u);
+  EXPECT_EQ(r.classes[0].label, 0);
+  ASSERT_EQ(r.one_sided.size(), 2u);
+  EXPECT_EQ(r.one_sided[0].label, 1);
+  EXPECT_EQ(r.one_sided[0].n_real, 2);
+  EXPECT_EQ(r.one_sided[0].n_generated, 0);
+  EXPECT_EQ(r.one_sided[1].label, 2);
+  // The mean over classes is class 0's score alone.
+  EXPECT_DOUBLE_EQ(r.mmd_s, r.classes[0].mmd_s);
   try {
-    ComputeMmd({x, 2}, {y, 2}, {0, 0, 1, 1}, {0, 0, 0, 0}, options, "r", "g");
+    ComputeMmd({x, 2}, {y, 2}, {1, 1, 1, 1}, {0, 0, 0, 0}, options, "r", "g", "r_labels.npy",
+               "g_labels.npy");
     FAIL() << "expected InputError";
   } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("class 1 is empty on one side"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("no class occurs in both"), std::string::npos) << e.what();
+    EXPECT_EQ(e.source(), "g_labels.npy");
   }
+}
+
+TEST(MmdTest, RejectsUnequalClassCounts) {
+  const RowMatrix x = RandomRows(4, 6, 1), y = RandomRows(4, 6, 2);
+  MmdOptions options;
+  options.variant = MmdVariant::kSagcn;
   EXPECT_THROW(ComputeMmd({x, 2}, {y, 2}, {0, 0, 1, 1}, {0, 0, 0, 1}, options), core::InputError);
   // A singleton class leaves the unbiased estimate undefined (0 / 0).
   EXPECT_THROW(ComputeMmd({x, 2}, {y, 2}, {0, 0, 0, 1}, {0, 0, 0, 1}, options), core::InputError);

@@ -343,8 +343,12 @@ class WrongNumbers(Workspace):
         rng = np.random.default_rng(0)
         np.save(self.path("f.npy"), rng.normal(size=(6, 3)))
         np.save(self.path("labels.npy"), np.array([0, 0, 2, 2, 0, 2]))  # Class 1 empty.
+        rc, out, err = dsag("metrics", "diversity", "--features", self.path("f.npy"), "--labels",
+                            self.path("labels.npy"), "--json")
+        self.assertEqual(rc, 0, err)  # Scored over the classes present.
+        self.assertEqual(json.loads(out)["absent_classes"], [1])
         rc, _, err = dsag("metrics", "diversity", "--features", self.path("f.npy"), "--labels",
-                          self.path("labels.npy"))
+                          self.path("labels.npy"), "--num-classes", "2")
         self.assertEqual(rc, 1, err)
         self.assertIn("labels.npy", err)
         np.save(self.path("r.npy"), rng.normal(size=(6, 2, 3)))
