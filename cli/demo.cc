@@ -95,6 +95,15 @@ nlohmann::ordered_json HalfVsHalfMmd(const core::Dataset& truth, int64_t frames)
                                        labelled ? lb : std::vector<int64_t>{}, o);
     out[metrics::MmdVariantName(variant)] = {{"mmd_a", r.mmd_a}, {"mmd_s", r.mmd_s}};
   }
+  // The biased (dsag) estimate keeps the diagonal k(x, x) = 1 terms: two sets
+  // of N distinct sequences score about 2 / N at the small bandwidths however
+  // alike they are. This "floor" is the estimator's at this N, not a property
+  // of the data; the unbiased sagcn figure above has no such floor.
+  out["dsag_estimator_floor_2_over_n"] = 2.0 / static_cast<double>(std::max<int64_t>(xa.n, 1));
+  out["note"] =
+      "dsag's biased MMD of two sets of N distinct sequences is about 2/N at small bandwidths "
+      "(the k(x,x) = 1 terms it keeps): compare it with dsag_estimator_floor_2_over_n and with "
+      "the unbiased sagcn figure, and compare generators only at equal N";
   return out;
 }
 

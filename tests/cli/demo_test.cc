@@ -32,6 +32,8 @@ TEST(DemoTest, QuickRunsTheDataPathAndWritesItsReport) {
   EXPECT_TRUE(std::filesystem::exists(out + "/dataset.h5"));
   EXPECT_EQ(j["mmd_half_vs_half"]["sequences_per_side"], 6);
   EXPECT_GE(j["mmd_half_vs_half"]["dsag"]["mmd_a"].get<double>(), 0.0);
+  // The biased estimator's own floor at this N is reported beside it.
+  EXPECT_DOUBLE_EQ(j["mmd_half_vs_half"]["dsag_estimator_floor_2_over_n"].get<double>(), 2.0 / 6);
   for (const auto& f : j["render"]["files"])
     EXPECT_GT(std::filesystem::file_size(f.get<std::string>()), 1000u) << f;
   // A folder that holds something else is refused.
