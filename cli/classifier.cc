@@ -91,10 +91,7 @@ void CheckOutputPath(const std::string& out, const char* option) {
   if (p.extension() != ".pt")
     throw core::UsageError(std::string(option) + " " + out +
                            ": a classifier is written as NAME.pt (weights) + NAME.json (sidecar)");
-  const std::filesystem::path dir = p.parent_path().empty() ? "." : p.parent_path();
-  if (!std::filesystem::is_directory(dir))
-    throw core::UsageError(std::string(option) + " " + out + ": folder " + dir.string() +
-                           " does not exist");
+  // A missing folder is refused by the OutputGuard that follows.
 }
 
 nlohmann::ordered_json EvaluationJson(const classifier::Evaluation& e, const ClassifierInfo& info) {

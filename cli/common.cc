@@ -55,11 +55,12 @@ void AddCommonOptions(CLI::App* app, CommonOptions* options) {
 }
 
 Runtime::Runtime(const CommonOptions& options) : impl_(new Impl) {
+  // Logs go to stderr: stdout carries only a command's results (JSON, text).
+  core::SetupLogging(options.quiet ? -1 : options.verbosity);
   threads_ = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
   if (threads_ > MaxThreads()) {
     // More threads than 4 x cores only add switching (1,300 threads ran for
     // minutes where 2 took a second).
-    core::SetupLogging(options.quiet ? -1 : options.verbosity);
     spdlog::warn("--threads {}: capped at {} (4 x {} cores)", threads_, MaxThreads(),
                  tbb::info::default_concurrency());
     threads_ = MaxThreads();
@@ -67,8 +68,6 @@ Runtime::Runtime(const CommonOptions& options) : impl_(new Impl) {
   impl_->control =
       std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads_);
   if (g_threads_hook != nullptr) g_threads_hook(threads_);
-  // Logs go to stderr: stdout carries only a command's results (JSON, text).
-  core::SetupLogging(options.quiet ? -1 : options.verbosity);
 }
 
 Runtime::~Runtime() = default;

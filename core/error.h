@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -73,6 +74,14 @@ class EnvironmentError : public std::runtime_error {
   std::string path_;
   int error_number_;
 };
+
+// The error of a system call on `path` that failed with `err` while
+// `doing`: EnvironmentError for the machine's failures, else InputError
+// ("<doing>: <strerror>").
+[[noreturn]] inline void ThrowSystemError(const std::string& path, int err, const std::string& doing) {
+  if (EnvironmentError::IsEnvironmentErrno(err)) throw EnvironmentError(path, err, doing);
+  throw InputError(path, "", doing + ": " + std::strerror(err));
+}
 
 // Renders text or bytes read from a file for an error message: quoted,
 // printable ASCII kept, everything else (and the quote and backslash)

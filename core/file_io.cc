@@ -21,9 +21,7 @@ void WriteFileAtomic(const std::string& path, const uint8_t* bytes, size_t size)
       path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
   auto fail = [&](const std::string& what, int err) {
     std::remove(tmp.c_str());
-    if (core::EnvironmentError::IsEnvironmentErrno(err))
-      throw core::EnvironmentError(path, err, what);
-    throw InputError(path, "", what + ": " + std::strerror(err));
+    ThrowSystemError(path, err, what);
   };
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) fail("cannot create " + tmp, errno);

@@ -91,9 +91,7 @@ void Sync(const std::string& path, const std::string& target) {
   if (fd < 0 || ::fsync(fd) != 0) {
     const int err = errno;
     if (fd >= 0) ::close(fd);
-    if (core::EnvironmentError::IsEnvironmentErrno(err))
-      throw core::EnvironmentError(target, err, "syncing " + path);
-    throw core::InputError(target, "", "cannot sync " + path + ": " + std::strerror(err));
+    core::ThrowSystemError(target, err, "cannot sync " + path);
   }
   ::close(fd);
 }

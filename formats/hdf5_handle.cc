@@ -318,6 +318,12 @@ int ErrnoOf(const std::vector<std::string>& entries) {
   return 0;
 }
 
+bool MentionsChecksum(const std::vector<std::string>& entries) {
+  for (const std::string& e : entries)
+    if (e.find("checksum") != std::string::npos) return true;
+  return false;
+}
+
 std::string JoinStack(const std::vector<std::string>& entries) {
   if (entries.empty()) return "no HDF5 error detail";
   std::string out;
@@ -340,11 +346,7 @@ std::vector<std::string> TakeEntries() {
 
 std::string TakeErrorStack() { return JoinStack(TakeEntries()); }
 
-bool StackHasChecksumError() {
-  for (const std::string& e : TakeEntries())
-    if (e.find("checksum") != std::string::npos) return true;
-  return false;
-}
+bool StackHasChecksumError() { return MentionsChecksum(TakeEntries()); }
 
 void ThrowIfDamaged(const std::string& source, const std::string& object) {
   if (StackHasChecksumError())
@@ -358,11 +360,10 @@ void Fail(const std::string& source, const std::string& object, const std::strin
   // A full disk or an I/O error is the machine's failure, not the file's.
   if (const int e = ErrnoOf(entries); core::EnvironmentError::IsEnvironmentErrno(e))
     throw core::EnvironmentError(source, e, what);
-  for (const std::string& entry : entries)
-    if (entry.find("checksum") != std::string::npos)
-      throw core::InputError(source, object,
-                             what + ": incorrect metadata checksum (the file is damaged): " +
-                                 JoinStack(entries));
+  if (MentionsChecksum(entries))
+    throw core::InputError(source, object,
+                           what + ": incorrect metadata checksum (the file is damaged): " +
+                               JoinStack(entries));
   throw core::InputError(source, object, what + ": " + JoinStack(entries));
 }
 

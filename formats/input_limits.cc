@@ -9,14 +9,14 @@ namespace {
 std::atomic<uint64_t> g_max_bytes{InputLimits{}.max_bytes};
 std::atomic<uint64_t> g_floor_bytes{InputLimits{}.floor_bytes};
 std::atomic<uint64_t> g_max_ratio{InputLimits{}.max_ratio};
-thread_local InputLimits t_snapshot;
 }  // namespace
 
-const InputLimits& GetInputLimits() {
-  t_snapshot.max_bytes = g_max_bytes.load();
-  t_snapshot.floor_bytes = g_floor_bytes.load();
-  t_snapshot.max_ratio = g_max_ratio.load();
-  return t_snapshot;
+InputLimits GetInputLimits() {
+  InputLimits limits;
+  limits.max_bytes = g_max_bytes.load();
+  limits.floor_bytes = g_floor_bytes.load();
+  limits.max_ratio = g_max_ratio.load();
+  return limits;
 }
 
 void SetInputLimits(const InputLimits& limits) {
@@ -33,7 +33,7 @@ InputLimits InputLimitsOfMaxBytes(uint64_t max_bytes) {
 }
 
 uint64_t MaxInflatedBytes(uint64_t compressed) {
-  const InputLimits& l = GetInputLimits();
+  const InputLimits l = GetInputLimits();
   const uint64_t by_ratio =
       compressed > UINT64_MAX / std::max<uint64_t>(l.max_ratio, 1) ? UINT64_MAX
                                                                    : compressed * l.max_ratio;

@@ -22,7 +22,7 @@ struct InputLimits {
 };
 
 // The process's limits (the defaults until a command sets them).
-const InputLimits& GetInputLimits();
+InputLimits GetInputLimits();
 void SetInputLimits(const InputLimits& limits);
 // The limits for --max-input-bytes N: floor and cap N.
 InputLimits InputLimitsOfMaxBytes(uint64_t max_bytes);

@@ -354,17 +354,15 @@ std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& opti
   // reject row of its own; the run goes on.
   std::map<std::string, std::string> broken_links;
   for (const auto& entry : fs::directory_iterator(input.root, ec)) {
-    std::error_code e1;
-    const bool is_folder = entry.is_directory(e1);
-    if (e1 || (!is_folder && entry.is_symlink(e1) && !fs::exists(entry.path(), e1))) {
-      std::error_code e3;
-      if (entry.is_symlink(e3)) {
+    std::error_code looked, link;
+    if (!entry.is_directory(looked)) {
+      // A link whose target cannot be reached; other non-folders are no video.
+      std::error_code target;
+      if (entry.is_symlink(link) && (looked || !fs::exists(entry.path(), target)))
         broken_links[entry.path().filename().string()] =
-            e1 ? e1.message() : std::string("its target does not exist");
-      }
+            looked ? looked.message() : std::string("its target does not exist");
       continue;
     }
-    if (!is_folder) continue;
     // A prep journal (an output written inside the input) is no video.
     std::error_code e2;
     if (fs::exists(entry.path() / kJournalConfig, e2)) continue;

@@ -337,6 +337,15 @@ std::string TempBeside(const std::string& path) {
   return (p.parent_path() / (p.stem().string() + ".tmp-" + tag + p.extension().string())).string();
 }
 
+// Whether the folder of `path` has under 1 MiB free: the encoder reports no
+// write errors, so a failure there is taken for a full disk.
+bool NearlyFull(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::space_info space =
+      std::filesystem::space(std::filesystem::absolute(path).parent_path(), ec);
+  return !ec && space.available < (uint64_t{1} << 20);
+}
+
 void CommitTemp(const std::string& tmp, const std::string& path) {
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
@@ -373,11 +382,7 @@ void WriteVideo(const std::string& path, const std::vector<const SequenceRendere
   const std::string tmp = TempBeside(path);
   cv::VideoWriter writer(tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, first.size());
   if (!writer.isOpened()) {
-    std::error_code ec;
-    const std::filesystem::space_info space =
-        std::filesystem::space(std::filesystem::absolute(path).parent_path(), ec);
-    if (!ec && space.available < (uint64_t{1} << 20))
-      throw core::EnvironmentError(path, ENOSPC, "opening the video encoder");
+    if (NearlyFull(path)) throw core::EnvironmentError(path, ENOSPC, "opening the video encoder");
     throw core::InputError(path, "", "cannot open an MP4 encoder for this file (mp4v)");
   }
   for (int t = 0; t < frames; ++t) {
@@ -391,10 +396,7 @@ void WriteVideo(const std::string& path, const std::vector<const SequenceRendere
   const auto fail = [&](const std::string& what) {
     std::error_code ec;
     std::filesystem::remove(tmp, ec);
-    const std::filesystem::space_info space =
-        std::filesystem::space(std::filesystem::absolute(path).parent_path(), ec);
-    if (!ec && space.available < (uint64_t{1} << 20))
-      throw core::EnvironmentError(path, ENOSPC, "writing the video");
+    if (NearlyFull(path)) throw core::EnvironmentError(path, ENOSPC, "writing the video");
     throw core::InputError(path, "", what);
   };
   {
