@@ -27,21 +27,48 @@ int RunMetrics(int argc, char** argv) {
   metrics::MmdFiles mmd_files;
   metrics::MmdOptions mmd;
   std::string variant = "dsag";
-  CLI::App* mmd_app = app.add_subcommand("mmd", "MMD-A and MMD-S of joints arrays");
-  mmd_app->add_option("--real", mmd_files.real, "Real joints .npy")
+  CLI::App* mmd_app = app.add_subcommand(
+      "mmd", "MMD-A and MMD-S of two motion sets (.npy, .npz or dataset .h5)");
+  mmd_app->option_defaults()->always_capture_default();
+  mmd_app
+      ->add_option("--real", mmd_files.real,
+                   "Real set: joints .npy (N,T,J*3|J,3|P,J,3), .npz or dataset .h5 (with --split)")
       ->required()
       ->check(CLI::ExistingFile);
-  mmd_app->add_option("--generated", mmd_files.generated, "Generated joints .npy")
+  mmd_app->add_option("--generated", mmd_files.generated, "Generated set: the same forms")
       ->required()
       ->check(CLI::ExistingFile);
+  mmd_app->add_option("--split", mmd_files.real_split,
+                      "Split of a real dataset, e.g. xsub:test ('': every sequence)");
+  mmd_app->add_option("--split-generated", mmd_files.generated_split,
+                      "Split of a generated .h5 ('': every sequence)");
   mmd_app->add_option("--variant", variant, "dsag (release) or sagcn (SA-GCN / Kinetic-GAN)")
       ->check(CLI::IsMember({"dsag", "sagcn"}));
-  mmd_app->add_option("--labels-real", mmd_files.real_labels, "Labels (N,) of the real set")
+  mmd_app->add_option("--labels-real", mmd_files.real_labels, "Labels (N,) .npy of a real .npy")
       ->check(CLI::ExistingFile);
   mmd_app
       ->add_option("--labels-generated", mmd_files.generated_labels,
-                   "Labels (N,) of the generated set")
+                   "Labels (N,) .npy of a generated .npy")
       ->check(CLI::ExistingFile);
+  mmd_app->add_option("--lengths-real", mmd_files.real_lengths,
+                      "Frame counts (N,) .npy of a ragged real .npy")
+      ->check(CLI::ExistingFile);
+  mmd_app->add_option("--lengths,--lengths-generated", mmd_files.generated_lengths,
+                      "Frame counts (N,) .npy of a ragged generated .npy")
+      ->check(CLI::ExistingFile);
+  mmd_app->add_option("--key", mmd_files.key, "The joints member of an .npz ('': joints, or its only member)");
+  mmd_app->add_option("--key-generated", mmd_files.key_generated, "The same for the generated .npz ('': --key)");
+  mmd_app->add_option("--actor", mmd_files.actor,
+                      "Actor slots compared: all (one-actor sequences duplicated), 1 or 2")
+      ->check(CLI::IsMember({"all", "1", "2"}));
+  mmd_app->add_option("--length", mmd_files.length,
+                      "Ragged inputs to T frames: pad (repeat the last frame) or resample "
+                      "('': pad where needed)")
+      ->check(CLI::IsMember({"", "pad", "resample"}));
+  mmd_app->add_option("--frames", mmd_files.frames, "T (0: the generated set's longest)")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 20));
+  mmd_app->add_flag("--by-class", mmd_files.by_class,
+                    "Per-class breakdown by the labels a dataset or .npz carries");
   mmd_app->add_option("--num-classes", mmd_files.num_classes, "Labels must be below this (0: any)");
   mmd_app->add_option("--max-per-class", mmd.max_per_class, "sagcn: first sequences per class");
   mmd_app->add_option("--block-size", mmd.block_size, "Rows per GEMM block");
@@ -51,7 +78,8 @@ int RunMetrics(int argc, char** argv) {
   CLI::App* fid_app = app.add_subcommand(
       "fid", "Frechet distance of features or saved stats: fid [--real] A [--generated] B");
   std::vector<std::string> fid_positional;
-  fid_app->add_option("--real", fid_files.real, "Ground truth: features (N,D) .npy or stats .npz")
+  fid_app->option_defaults()->always_capture_default();
+  fid_app->add_option("--real", fid_files.real, "Ground truth: features (N,D) .npy / .npz, or stats .npz")
       ->check(CLI::ExistingFile);
   fid_app->add_option("--generated", fid_files.generated, "Features .npy or stats .npz")
       ->check(CLI::ExistingFile);
@@ -62,14 +90,19 @@ int RunMetrics(int argc, char** argv) {
                       "Write the real set's mu/sigma .npz (never overwrites); with one input, "
                       "only that");
   fid_app->add_option("--eps", fid.eps, "Diagonal offset of the retry");
+  fid_app->add_option("--key", fid_files.key, "The features member of an .npz ('': features, or its only member)");
+  fid_app->add_option("--key-generated", fid_files.key_generated, "The same for the generated .npz ('': --key)");
 
-  std::string features, labels;
+  std::string features, labels, features_key;
   metrics::DiversityOptions diversity;
   CLI::App* div_app = app.add_subcommand("diversity", "Diversity and multimodality of features");
-  div_app->add_option("--features", features, "Features (N,D) .npy")
+  div_app->option_defaults()->always_capture_default();
+  div_app->add_option("--features", features, "Features (N,D) .npy, or an .npz with features and labels")
       ->required()
       ->check(CLI::ExistingFile);
-  div_app->add_option("--labels", labels, "Labels (N,) .npy")->required()->check(CLI::ExistingFile);
+  div_app->add_option("--labels", labels, "Labels (N,) .npy ('': the .npz's labels)")
+      ->check(CLI::ExistingFile);
+  div_app->add_option("--key", features_key, "The features member of an .npz ('': features, or its only member)");
   div_app->add_option("--seed", diversity.seed, "NumPy RandomState seed");
   div_app->add_option("--diversity-pairs", diversity.diversity_pairs, "Random pairs");
   div_app->add_option("--multimodality-pairs", diversity.multimodality_pairs, "Pairs per class");
@@ -156,11 +189,11 @@ int RunMetrics(int argc, char** argv) {
     }
     if (mmd_app->parsed()) {
       mmd.variant = metrics::ParseMmdVariant(variant);
-      const metrics::MmdResult result = metrics::MmdFromFiles(mmd_files, mmd);
+      const metrics::MmdRun run = metrics::MmdFromFiles(mmd_files, mmd);
       if (json)
-        PrintJson(metrics::MmdJson(result, mmd));
+        PrintJson(metrics::MmdRunJson(run, mmd));
       else
-        std::cout << metrics::MmdText(result, mmd);
+        std::cout << metrics::MmdRunText(run, mmd);
     } else if (fid_app->parsed()) {
       for (const std::string& p : fid_positional) {
         if (fid_files.real.empty())
@@ -194,7 +227,7 @@ int RunMetrics(int argc, char** argv) {
         std::cout << metrics::FrechetText(run.result, run.real, run.generated);
     } else {
       const metrics::DiversityResult result =
-          metrics::DiversityFromFiles(features, labels, diversity);
+          metrics::DiversityFromFiles(features, labels, diversity, features_key);
       if (json)
         PrintJson(metrics::DiversityJson(result, diversity));
       else

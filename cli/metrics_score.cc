@@ -51,32 +51,6 @@ std::string DefaultCacheDir() {
   return "";
 }
 
-// One class table for both sides (docs/METRICS.md, "Class tables"): the real
-// dataset's; else the classifier's; else the generated dataset's; else the
-// labels' numbers. NumPy sets adopt it.
-void ResolveClassTables(formats::MotionSet* real, formats::MotionSet* generated,
-                        const std::vector<std::string>* clf_names, const std::vector<int>* clf_ids,
-                        const std::string& clf_source, std::string* table_from) {
-  if (real->has_class_table()) {
-    *table_from = real->Describe();
-  } else if (clf_names != nullptr) {
-    real->AdoptClassTable(*clf_names, *clf_ids, "the classifier " + clf_source);
-    *table_from = "the classifier " + clf_source;
-  } else if (generated->has_class_table()) {
-    real->AdoptClassTable(generated->class_names(), generated->class_source_ids(),
-                          generated->Describe());
-    *table_from = generated->Describe();
-  } else {
-    const int n = std::max(real->num_label_values(), generated->num_label_values());
-    std::vector<std::string> names;
-    for (int c = 0; c < n; ++c) names.push_back(std::to_string(c));
-    real->AdoptClassTable(names, std::vector<int>(n, -1), "the label numbers");
-    *table_from = "the label numbers (no class names given)";
-  }
-  if (!generated->has_class_table())
-    generated->AdoptClassTable(real->class_names(), real->class_source_ids(), *table_from);
-}
-
 #ifdef DSAG_WITH_TORCH
 struct Extractor {
   classifier::LoadedClassifier clf;
@@ -378,7 +352,7 @@ int RunScore(const ScoreCommand& c) {
     if (!generated.has_class_table())
       generated.AdoptClassTable(real.class_names, real.class_source_ids, real.describe);
   } else {
-    ResolveClassTables(&*real_set, &generated, clf_names, clf_ids, c.classifier, &real.table_from);
+    real.table_from = metrics::ResolveClassTables(&*real_set, &generated, clf_names, clf_ids, c.classifier);
     real.describe = real_set->Describe();
     real.class_names = real_set->class_names();
     real.class_source_ids = real_set->class_source_ids();

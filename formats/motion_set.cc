@@ -75,6 +75,7 @@ struct MotionSet::Impl {
   std::vector<std::string> class_names;
   std::vector<int> class_source_ids;
   std::vector<int> labels;
+  bool has_labels = true;
 };
 
 MotionSet::MotionSet() : impl_(std::make_unique<Impl>()) {}
@@ -134,29 +135,43 @@ MotionSet MotionSet::Open(const MotionSpec& spec) {
     if (!spec.labels.empty() || !spec.lengths.empty())
       throw core::InputError(spec.path, "",
                              spec.role + " is an .npz: its labels and lengths belong inside it");
-    return FromNpz(ReadNpz(spec.path), spec.path);
+    return FromNpz(ReadNpz(spec.path), spec.path, spec);
   }
-  if (spec.labels.empty())
+  if (!spec.key.empty())
+    throw core::InputError(spec.path, "",
+                           spec.role + " is a .npy file: --key names a member of an .npz");
+  if (spec.labels.empty() && !spec.labels_optional)
     throw core::InputError(spec.path, "labels",
                            spec.role + " is a joints .npy: give its labels (N,) .npy too");
   const NpyArray lengths = spec.lengths.empty() ? NpyArray() : ReadNpy(spec.lengths);
-  return FromArrays(ReadNpy(spec.path), ReadNpy(spec.labels),
+  const NpyArray labels = spec.labels.empty() ? NpyArray() : ReadNpy(spec.labels);
+  return FromArrays(ReadNpy(spec.path), spec.labels.empty() ? nullptr : &labels,
                     spec.lengths.empty() ? nullptr : &lengths, spec.path, spec.path, spec.labels,
                     spec.lengths);
 }
 
-MotionSet MotionSet::FromNpz(const NpzArchive& archive, const std::string& path) {
-  for (const char* key : {"joints", "labels"})
-    if (!archive.count(key))
-      throw core::InputError(path, key,
-                             "missing: an .npz motion set holds joints (N, T, ...) and labels "
-                             "(N,) [and lengths (N,)]");
+MotionSet MotionSet::FromNpz(const NpzArchive& archive, const std::string& path,
+                             const MotionSpec& spec) {
+  std::string key = spec.key;
+  if (key.empty()) key = archive.size() == 1 ? archive.begin()->first : "joints";
+  std::string members;
+  for (const auto& [name, array] : archive) members += (members.empty() ? "" : ", ") + name;
+  if (!archive.count(key))
+    throw core::InputError(path, key,
+                           "missing: an .npz motion set holds joints (N, T, ...) and labels (N,) "
+                           "[and lengths (N,)]; --key names another joints member (members: " +
+                               members + ")");
+  const bool have_labels = key != "labels" && archive.count("labels");
+  if (!have_labels && !spec.labels_optional)
+    throw core::InputError(path, "labels",
+                           "missing: an .npz motion set holds joints (N, T, ...) and labels (N,) "
+                           "[and lengths (N,)] (members: " + members + ")");
   const NpyArray* lengths = archive.count("lengths") ? &archive.at("lengths") : nullptr;
-  return FromArrays(archive.at("joints"), archive.at("labels"), lengths, path, path + ":joints",
-                    path + ":labels", path + ":lengths");
+  return FromArrays(archive.at(key), have_labels ? &archive.at("labels") : nullptr, lengths, path,
+                    path + ":" + key, path + ":labels", path + ":lengths");
 }
 
-MotionSet MotionSet::FromArrays(const NpyArray& joints, const NpyArray& labels,
+MotionSet MotionSet::FromArrays(const NpyArray& joints, const NpyArray* labels,
                                 const NpyArray* lengths, const std::string& path,
                                 const std::string& joints_src, const std::string& labels_src,
                                 const std::string& lengths_src) {
@@ -191,12 +206,15 @@ MotionSet MotionSet::FromArrays(const NpyArray& joints, const NpyArray& labels,
       throw core::InputError(joints_src, "joints",
                              "non-finite value in sequence " + std::to_string(k / m.stride) +
                                  " (flat index " + std::to_string(k) + ")");
-  for (int64_t v : IntegerVector(labels, labels_src, "labels", n)) {
-    if (v < 0 || v > (1 << 20))
-      throw core::InputError(labels_src, "labels",
-                             "label " + std::to_string(v) + " is outside [0, 2^20]");
-    m.labels.push_back(static_cast<int>(v));
-  }
+  m.has_labels = labels != nullptr;
+  if (labels == nullptr) m.labels.assign(n, 0);
+  if (labels != nullptr)
+    for (int64_t v : IntegerVector(*labels, labels_src, "labels", n)) {
+      if (v < 0 || v > (1 << 20))
+        throw core::InputError(labels_src, "labels",
+                               "label " + std::to_string(v) + " is outside [0, 2^20]");
+      m.labels.push_back(static_cast<int>(v));
+    }
   m.lengths.assign(n, m.max_frames);
   if (have_lengths) {
     const std::vector<int64_t> l = IntegerVector(*lengths, lengths_src, "lengths", n);
@@ -224,6 +242,7 @@ const std::string& MotionSet::path() const { return impl_->path; }
 std::string MotionSet::Describe() const { return impl_->describe; }
 const std::string& MotionSet::source_kind() const { return impl_->source_kind; }
 int64_t MotionSet::size() const { return static_cast<int64_t>(impl_->labels.size()); }
+bool MotionSet::has_labels() const { return impl_->has_labels; }
 int MotionSet::label(int64_t i) const { return impl_->labels[i]; }
 const std::vector<int>& MotionSet::labels() const { return impl_->labels; }
 int MotionSet::max_frames() const { return impl_->max_frames; }

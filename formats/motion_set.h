@@ -38,6 +38,13 @@ struct MotionSpec {
   std::string labels;      // .npy (N,) integers, with a .npy joints file
   std::string lengths;     // optional .npy (N,) frame counts in [1, T]
   std::string role = "set";  // how messages name the set, e.g. "--generated"
+  // .npz only: the member holding the joints ("": "joints", or the only
+  // member of a one-array archive).
+  std::string key;
+  // Labels may be absent (.npy without `labels`, .npz without a labels
+  // member): every sequence gets label 0 and has_labels() is false. For the
+  // commands where labels only add a breakdown (metrics mmd).
+  bool labels_optional = false;
 };
 
 // The file kinds MotionSpec::path may name, told apart by content.
@@ -58,8 +65,10 @@ class MotionSet {
   // a split given for NumPy, labels missing or not one per sequence, a
   // negative label, lengths outside [1, T], a non-finite joint value.
   static MotionSet Open(const MotionSpec& spec);
-  // An .npz already in memory (members joints, labels [, lengths]).
-  static MotionSet FromNpz(const NpzArchive& archive, const std::string& path);
+  // An .npz already in memory (members joints, labels [, lengths]; `spec`
+  // gives the joints key and whether labels may be absent).
+  static MotionSet FromNpz(const NpzArchive& archive, const std::string& path,
+                           const MotionSpec& spec = {});
 
   bool is_dataset() const;
   const std::string& path() const;
@@ -70,6 +79,8 @@ class MotionSet {
   const std::string& source_kind() const;
 
   int64_t size() const;
+  // False only for a NumPy set opened with labels_optional and no labels.
+  bool has_labels() const;
   int label(int64_t i) const;
   const std::vector<int>& labels() const;
   const std::string& name(int64_t i) const;
@@ -107,7 +118,7 @@ class MotionSet {
 
  private:
   MotionSet();
-  static MotionSet FromArrays(const NpyArray& joints, const NpyArray& labels,
+  static MotionSet FromArrays(const NpyArray& joints, const NpyArray* labels,
                               const NpyArray* lengths, const std::string& path,
                               const std::string& joints_src, const std::string& labels_src,
                               const std::string& lengths_src);

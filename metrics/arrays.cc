@@ -1,5 +1,7 @@
 #include "metrics/arrays.h"
 
+#include <cstring>
+
 #include <fmt/core.h>
 
 #include <algorithm>
@@ -181,6 +183,56 @@ FeatureArray LoadFeatures(const std::string& path) {
   return FeaturesFromNpy(formats::ReadNpy(path), path);
 }
 
+namespace {
+
+constexpr const char* kFeaturesHint =
+    "features come from a classifier: `dsag classifier features --data FILE --model clf.pt --out "
+    "feats.npy`, or `dsag metrics score` for the whole row";
+
+void RefuseDataset(const std::vector<uint8_t>& bytes, const std::string& path) {
+  if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89HDF\r\n\x1a\n", 8) == 0)
+    throw core::InputError(path, "", std::string("is an HDF5 dataset, not features; ") + kFeaturesHint);
+}
+
+// The features member of an .npz: `key`, else "features", else the only member.
+FeatureArray FeaturesFromNpz(const formats::NpzArchive& archive, const std::string& path,
+                             const std::string& key) {
+  std::string k = key;
+  if (k.empty()) k = archive.count("features") || archive.size() != 1 ? "features" : archive.begin()->first;
+  if (!archive.count(k)) {
+    std::string members;
+    for (const auto& [name, array] : archive) members += (members.empty() ? "" : ", ") + name;
+    throw core::InputError(path, k,
+                           "missing: expected (N, D) features under this name (--key names "
+                           "another member; members: " + members + ")");
+  }
+  const formats::NpyArray& a = archive.at(k);
+  if (a.shape.size() >= 3)
+    throw core::InputError(path + ":" + k, "features",
+                           fmt::format("shape {} looks like joints, not (N, D) features; {}",
+                                       ShapeText(a.shape), kFeaturesHint));
+  return FeaturesFromNpy(a, path + ":" + k);
+}
+
+FeatureArray FeaturesFromBytes(const std::vector<uint8_t>& bytes, const std::string& path,
+                               const std::string& key) {
+  RefuseDataset(bytes, path);
+  if (IsZip(bytes)) return FeaturesFromNpz(formats::ParseNpz(bytes.data(), bytes.size(), path), path, key);
+  if (!key.empty()) throw core::InputError(path, "", "is an .npy: --key names a member of an .npz");
+  const formats::NpyArray a = formats::ParseNpy(bytes.data(), bytes.size(), path);
+  if (a.shape.size() >= 3)
+    throw core::InputError(path, "features",
+                           fmt::format("shape {} looks like joints, not (N, D) features; {}",
+                                       ShapeText(a.shape), kFeaturesHint));
+  return FeaturesFromNpy(a, path);
+}
+
+}  // namespace
+
+FeatureArray LoadFeaturesAny(const std::string& path, const std::string& key) {
+  return FeaturesFromBytes(formats::ReadFileBytes(path), path, key);
+}
+
 GaussianStats GaussianStatsFromNpz(const formats::NpzArchive& archive, const std::string& source) {
   for (const char* key : {"mu", "sigma"})
     if (!archive.count(key))
@@ -208,12 +260,18 @@ GaussianStats GaussianStatsFromNpz(const formats::NpzArchive& archive, const std
   return stats;
 }
 
-GaussianStats LoadGaussianStats(const std::string& path) {
+GaussianStats LoadGaussianStats(const std::string& path, const std::string& key) {
   const std::vector<uint8_t> bytes = formats::ReadFileBytes(path);
-  if (IsZip(bytes))
-    return GaussianStatsFromNpz(formats::ParseNpz(bytes.data(), bytes.size(), path), path);
-  const FeatureArray features =
-      FeaturesFromNpy(formats::ParseNpy(bytes.data(), bytes.size(), path), path);
+  RefuseDataset(bytes, path);
+  if (IsZip(bytes)) {
+    const formats::NpzArchive archive = formats::ParseNpz(bytes.data(), bytes.size(), path);
+    // Statistics (mu and sigma; a lone one is named as missing its partner).
+    if (key.empty() && (archive.count("mu") || archive.count("sigma")))
+      return GaussianStatsFromNpz(archive, path);
+    const FeatureArray features = FeaturesFromNpz(archive, path, key);
+    return ComputeGaussianStats(features.View(), features.source);
+  }
+  const FeatureArray features = FeaturesFromBytes(bytes, path, key);
   return ComputeGaussianStats(features.View(), path);
 }
 

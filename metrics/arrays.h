@@ -78,8 +78,13 @@ FeatureArray LoadFeatures(const std::string& path);
 
 // pytorch-fid's layout: an .npz with mu (D,) and sigma (D, D).
 GaussianStats GaussianStatsFromNpz(const formats::NpzArchive& archive, const std::string& source);
-// An .npz of statistics or an .npy of (N, D) features, told apart by content.
-GaussianStats LoadGaussianStats(const std::string& path);
+// An .npz of statistics (mu, sigma), an .npz holding (N, D) features (member
+// `key`; "": features, or the only member) or an .npy of features, told apart
+// by content. A dataset .h5 or a joints array is refused with a message
+// naming the commands that make features of it.
+GaussianStats LoadGaussianStats(const std::string& path, const std::string& key = "");
+// Features from an .npy, or from member `key` of an .npz (as above).
+FeatureArray LoadFeaturesAny(const std::string& path, const std::string& key = "");
 // Writes mu and sigma as float64 with np.savez_compressed's layout; an
 // existing file is never overwritten (core::InputError).
 void SaveGaussianStats(const std::string& path, const GaussianStats& stats);

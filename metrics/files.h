@@ -12,20 +12,54 @@
 
 namespace dsag::metrics {
 
+// The inputs of `metrics mmd`. Each side is a joints .npy ((N, T, D),
+// (N, T, J, 3) or (N, T, P, J, 3)), an .npz holding such an array (`key`), or
+// a dataset / generated set .h5 (with its split). Two plain .npy of one shape
+// are compared as stored (float64, no preparation); anything else goes
+// through formats::MotionSet and is brought to T frames by `length` (pad, the
+// default, or resample) with P actor slots (`actor`), as `metrics score` does.
 struct MmdFiles {
-  std::string real;         // .npy (N, T, D), (N, T, J, 3) or (N, T, P, J, 3).
-  std::string generated;    // Same layout as `real`.
+  std::string real;
+  std::string generated;
   std::string real_labels;  // Optional .npy (N,) integers; both or neither.
   std::string generated_labels;
   int64_t num_classes = 0;  // > 0: labels must lie in [0, num_classes).
+  std::string real_split;       // a dataset's split, e.g. "xsub:test" ("" = every sequence)
+  std::string generated_split;  // the same for a generated .h5
+  std::string real_lengths;     // optional .npy (N,) frame counts of a ragged .npy
+  std::string generated_lengths;
+  std::string key;           // .npz: the joints member ("": joints, or the only member)
+  std::string key_generated;  // the same for the generated .npz ("": `key`)
+  std::string actor = "all";  // "all" (every slot, one-actor sequences duplicated), "1", "2"
+  std::string length;         // "" (pad when preparation is needed), "pad", "resample"
+  int64_t frames = 0;         // T; 0: the generated set's longest
+  bool by_class = false;      // break down by the labels the inputs carry (datasets, .npz)
 };
 
-MmdResult MmdFromFiles(const MmdFiles& files, const MmdOptions& options);
+// How the inputs were read, for the report.
+struct MmdInputs {
+  bool prepared = false;       // false: two .npy compared as stored
+  std::string length_policy;   // pad_last / resample_linear when prepared
+  std::string actor = "all";
+  int actor_slots = 0;
+  std::string real, generated;  // descriptions (path and split)
+  std::string class_table;      // where class names came from ("" without labels)
+  std::vector<std::string> class_names;  // index = label of the result
+};
+
+struct MmdRun {
+  MmdResult result;
+  MmdInputs inputs;
+};
+
+MmdRun MmdFromFiles(const MmdFiles& files, const MmdOptions& options);
 
 struct FidFiles {
-  std::string real;        // Ground truth: (N, D) features .npy or mu/sigma .npz.
+  std::string real;        // Ground truth: (N, D) features .npy, mu/sigma .npz or features .npz.
   std::string generated;   // Same.
   std::string save_stats;  // Optional: write the real set's mu/sigma here (never overwritten).
+  std::string key;         // features .npz: the member ("": features, or the only member)
+  std::string key_generated;  // the same for the generated .npz ("": `key`)
 };
 
 struct FidRun {
@@ -39,8 +73,9 @@ struct FidRun {
 // `generated`, saves the real side's statistics only (needs save_stats).
 FidRun FidFromFiles(const FidFiles& files, const FrechetOptions& options);
 
-// Features (N, D) and labels (N,) .npy files.
+// Features (N, D) as an .npy, or as the member `key` of an .npz ("": features,
+// or the only member); labels (N,) as an .npy, or ("") the .npz's labels.
 DiversityResult DiversityFromFiles(const std::string& features, const std::string& labels,
-                                   const DiversityOptions& options);
+                                   const DiversityOptions& options, const std::string& key = "");
 
 }  // namespace dsag::metrics

@@ -82,6 +82,46 @@ std::string MmdText(const MmdResult& result, const MmdOptions& options) {
   return out;
 }
 
+nlohmann::ordered_json MmdRunJson(const MmdRun& run, const MmdOptions& options) {
+  nlohmann::ordered_json out = MmdJson(run.result, options);
+  const MmdInputs& in = run.inputs;
+  if (out.contains("classes"))
+    for (auto& c : out["classes"]) {
+      const int64_t label = c["label"].get<int64_t>();
+      if (label >= 0 && label < static_cast<int64_t>(in.class_names.size()))
+        c["name"] = in.class_names[label];
+    }
+  nlohmann::ordered_json inputs;
+  inputs["real"] = in.real;
+  inputs["generated"] = in.generated;
+  inputs["prepared"] = in.prepared;
+  if (in.prepared) {
+    inputs["length_policy"] = in.length_policy;
+    inputs["actor"] = in.actor;
+    inputs["actor_slots"] = in.actor_slots;
+  }
+  if (!in.class_table.empty()) inputs["class_table"] = in.class_table;
+  out["inputs"] = inputs;
+  return out;
+}
+
+std::string MmdRunText(const MmdRun& run, const MmdOptions& options) {
+  std::string out = MmdText(run.result, options);
+  const MmdInputs& in = run.inputs;
+  out += fmt::format("real {}\ngenerated {}\n", in.real, in.generated);
+  if (in.prepared)
+    out += fmt::format("brought to T = {} by {}; actor {} ({} slot{})\n", run.result.frames,
+                       in.length_policy, in.actor, in.actor_slots, in.actor_slots == 1 ? "" : "s");
+  if (!in.class_names.empty() && !run.result.classes.empty()) {
+    out += "classes:";
+    for (const ClassMmd& c : run.result.classes)
+      if (c.label >= 0 && c.label < static_cast<int64_t>(in.class_names.size()))
+        out += fmt::format(" {}={}", c.label, in.class_names[c.label]);
+    out += "\n";
+  }
+  return out;
+}
+
 nlohmann::ordered_json FrechetJson(const FrechetResult& result, const GaussianStats& real,
                                    const GaussianStats& generated) {
   nlohmann::ordered_json out;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "metrics/diversity.h"
+#include "metrics/files.h"
 #include "metrics/frechet.h"
 #include "metrics/mmd.h"
 #include "metrics/replication.h"
@@ -16,6 +17,10 @@ namespace dsag::metrics {
 
 nlohmann::ordered_json MmdJson(const MmdResult& result, const MmdOptions& options);
 std::string MmdText(const MmdResult& result, const MmdOptions& options);
+// `metrics mmd`'s output: the above with "inputs" (what was read and how it
+// was brought to T) and class names beside the labels.
+nlohmann::ordered_json MmdRunJson(const MmdRun& run, const MmdOptions& options);
+std::string MmdRunText(const MmdRun& run, const MmdOptions& options);
 
 // `real` / `generated` give the counts (0 when loaded from saved statistics).
 nlohmann::ordered_json FrechetJson(const FrechetResult& result, const GaussianStats& real,

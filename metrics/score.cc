@@ -135,8 +135,9 @@ std::vector<int> MapClasses(const std::vector<std::string>& set_names,
 
 ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
                       LengthPolicy policy, const std::vector<int>& class_of_label,
-                      const std::string& name) {
-  if (frames < 1 || actors < 1) throw core::UsageError("PrepareSide: frames and actors >= 1");
+                      const std::string& name, int first_actor) {
+  if (frames < 1 || actors < 1 || first_actor < 0)
+    throw core::UsageError("PrepareSide: frames and actors >= 1, first_actor >= 0");
   ScoreSide side;
   side.name = name;
   side.n = set.size();
@@ -177,7 +178,7 @@ ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
     in.resize(static_cast<size_t>(v.frames * per_actor));
     float* dst = side.joints.data() + i * frames * side.dim;
     for (int p = 0; p < actors; ++p) {
-      const int src_actor = std::min(p, v.actors - 1);
+      const int src_actor = std::min(first_actor + p, v.actors - 1);
       for (int t = 0; t < v.frames; ++t)
         std::copy_n(v.data + (static_cast<int64_t>(t) * v.actors + src_actor) * per_actor,
                     per_actor, in.begin() + t * per_actor);
@@ -196,6 +197,31 @@ ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
   for (uint64_t x : raw) r = core::Fnv1a64(r, &x, sizeof(x));
   side.raw_checksum = core::FnvText(r);
   return side;
+}
+
+std::string ResolveClassTables(formats::MotionSet* real, formats::MotionSet* generated,
+                               const std::vector<std::string>* clf_names,
+                               const std::vector<int>* clf_ids, const std::string& clf_source) {
+  std::string from;
+  if (real->has_class_table()) {
+    from = real->Describe();
+  } else if (clf_names != nullptr) {
+    real->AdoptClassTable(*clf_names, *clf_ids, "the classifier " + clf_source);
+    from = "the classifier " + clf_source;
+  } else if (generated->has_class_table()) {
+    real->AdoptClassTable(generated->class_names(), generated->class_source_ids(),
+                          generated->Describe());
+    from = generated->Describe();
+  } else {
+    const int n = std::max(real->num_label_values(), generated->num_label_values());
+    std::vector<std::string> names;
+    for (int c = 0; c < n; ++c) names.push_back(std::to_string(c));
+    real->AdoptClassTable(names, std::vector<int>(n, -1), "the label numbers");
+    from = "the label numbers (no class names given)";
+  }
+  if (!generated->has_class_table())
+    generated->AdoptClassTable(real->class_names(), real->class_source_ids(), from);
+  return from;
 }
 
 double MedianSpreadMetres(const ScoreSide& side) {

@@ -72,11 +72,22 @@ struct ScoreSide {
 // Brings `set`'s sequences to `frames` frames (policy) and `actors` slots (a
 // one-actor sequence fills every slot, as DSAG duplicates it; extra actors are
 // dropped); `class_of_label` maps the set's labels to the common table (-1:
-// InputError naming the class). Parallel over sequences; the result does not
-// depend on the thread count.
+// InputError naming the class). Slot p holds the sequence's actor
+// first_actor + p (its last actor where it has fewer: `--actor 2` of a
+// one-actor sequence is its only actor, as DSAG duplicates it). Parallel over
+// sequences; the result does not depend on the thread count.
 ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
                       LengthPolicy policy, const std::vector<int>& class_of_label,
-                      const std::string& name);
+                      const std::string& name, int first_actor = 0);
+
+// One class table for a real and a generated set (docs/METRICS.md, "Class
+// tables"): the real dataset's; else the classifier's (clf_names, when not
+// null); else the generated dataset's; else the labels' numbers. NumPy sets
+// adopt it. Returns where the table came from, for reports.
+std::string ResolveClassTables(formats::MotionSet* real, formats::MotionSet* generated,
+                               const std::vector<std::string>* clf_names = nullptr,
+                               const std::vector<int>* clf_ids = nullptr,
+                               const std::string& clf_source = "");
 
 // The median over sequences (up to 256, evenly spaced) of the largest joint
 // distance from the frame's mean joint: about 0.5-1 m for a person in metres.

@@ -5,8 +5,10 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "formats/dataset.h"
 #include "formats/npy.h"
 #include "tests/cli/run_dsag.h"
+#include "tests/cli/tiny_dataset.h"
 
 namespace dsag::testing {
 namespace {
@@ -43,6 +45,173 @@ TEST(MetricsCommandsTest, MmdGrowsWithAShiftAndIsThreadIndependent) {
   EXPECT_GT(j["mmd_a"].get<double>(), 1e-6);
   EXPECT_GT(j["mmd_s"].get<double>(), 1e-6);
   EXPECT_EQ(one.out, two.out);
+}
+
+// The padded (N, T, P, J, 3) arrays a user would build by hand from `d`'s
+// sequences `which`: the last frame repeated up to T, a one-actor sequence's
+// actor copied into every slot.
+std::vector<float> PaddedJoints(const core::Dataset& d, const std::vector<int>& which, int T,
+                                int slots, int first_actor = 0) {
+  const int J = d.skeleton.num_joints();
+  std::vector<float> out;
+  for (int i : which) {
+    const core::Sequence& q = d.sequences[i];
+    for (int t = 0; t < T; ++t)
+      for (int p = 0; p < slots; ++p) {
+        const auto& a = q.actors[std::min<size_t>(first_actor + p, q.actors.size() - 1)];
+        const int f = std::min(t, q.num_frames - 1);
+        out.insert(out.end(), a.joints.begin() + f * J * 3, a.joints.begin() + (f + 1) * J * 3);
+      }
+  }
+  return out;
+}
+
+// `metrics mmd` reads a dataset split as the arrays a user would pad by hand.
+TEST(MetricsCommandsTest, MmdOfDatasetSplitsEqualsMmdOfTheirPaddedArrays) {
+  TempDir dir;
+  core::Dataset d = TinyDataset(4, 20);  // split k % 2, 3 classes, class 2 has two actors
+  std::vector<int> train, test;
+  int T = 0;
+  for (int i = 0; i < static_cast<int>(d.sequences.size()); ++i) {
+    core::Sequence& q = d.sequences[i];
+    q.splits = {{"cross_subject", q.splits.at("xsub")}};  // prep's name
+    (q.splits.at("cross_subject") == 0 ? train : test).push_back(i);
+    if (q.splits.at("cross_subject") == 0) T = std::max(T, q.num_frames);
+  }
+  formats::WriteDataset(dir.File("ds.h5"), d);
+  const int n = static_cast<int>(train.size());
+  ASSERT_EQ(n, static_cast<int>(test.size()));
+  formats::WriteNpy(dir.File("test.npy"),
+                    formats::NpyArray::FromFloat({n, T, 2, 52, 3}, PaddedJoints(d, test, T, 2)));
+  formats::WriteNpy(dir.File("train.npy"),
+                    formats::NpyArray::FromFloat({n, T, 2, 52, 3}, PaddedJoints(d, train, T, 2)));
+  const auto from_h5 = Json(RunDsag({"metrics", "mmd", "--real", dir.File("ds.h5"), "--split",
+                                     "xsub:test", "--generated", dir.File("ds.h5"),
+                                     "--split-generated", "xsub:train", "--json"}));
+  const auto from_npy = Json(RunDsag({"metrics", "mmd", "--real", dir.File("test.npy"),
+                                      "--generated", dir.File("train.npy"), "--json"}));
+  EXPECT_GT(from_npy["mmd_a"].get<double>(), 1e-4);
+  EXPECT_NEAR(from_h5["mmd_a"].get<double>(), from_npy["mmd_a"].get<double>(), 1e-12);
+  EXPECT_NEAR(from_h5["mmd_s"].get<double>(), from_npy["mmd_s"].get<double>(), 1e-12);
+  EXPECT_EQ(from_h5["frames"], T);
+  EXPECT_EQ(from_h5["inputs"]["prepared"], true);
+  EXPECT_EQ(from_h5["inputs"]["actor_slots"], 2);
+  EXPECT_EQ(from_h5["inputs"]["real"], dir.File("ds.h5") + " (cross_subject:test)");
+  EXPECT_EQ(from_npy["inputs"]["prepared"], false);
+
+  // --actor 2: one slot holding the second actor (the only one where there is one).
+  formats::WriteNpy(dir.File("test2.npy"), formats::NpyArray::FromFloat(
+                                               {n, T, 52, 3}, PaddedJoints(d, test, T, 1, 1)));
+  formats::WriteNpy(dir.File("train2.npy"), formats::NpyArray::FromFloat(
+                                                {n, T, 52, 3}, PaddedJoints(d, train, T, 1, 1)));
+  const auto actor2 = Json(RunDsag({"metrics", "mmd", "--real", dir.File("ds.h5"), "--split",
+                                    "xsub:test", "--generated", dir.File("ds.h5"),
+                                    "--split-generated", "xsub:train", "--actor", "2", "--json"}));
+  const auto actor2_npy = Json(RunDsag({"metrics", "mmd", "--real", dir.File("test2.npy"),
+                                        "--generated", dir.File("train2.npy"), "--json"}));
+  EXPECT_EQ(actor2["values_per_frame"], 52 * 3);
+  EXPECT_NEAR(actor2["mmd_a"].get<double>(), actor2_npy["mmd_a"].get<double>(), 1e-12);
+
+  // --by-class: the dataset's labels, with the class names beside them.
+  const auto by_class = Json(RunDsag({"metrics", "mmd", "--real", dir.File("ds.h5"), "--split",
+                                      "xsub:test", "--generated", dir.File("ds.h5"),
+                                      "--split-generated", "xsub:train", "--by-class", "--json"}));
+  ASSERT_EQ(by_class["classes"].size(), 3u);
+  EXPECT_EQ(by_class["classes"][2]["name"], "shake hands");
+  EXPECT_EQ(by_class["inputs"]["class_table"], dir.File("ds.h5") + " (cross_subject:test)");
+}
+
+// Ragged arrays with lengths, and .npz members by --key.
+TEST(MetricsCommandsTest, MmdTakesRaggedArraysAndNpzMembers) {
+  TempDir dir;
+  std::mt19937 rng(3);
+  std::normal_distribution<float> g(0, 1);
+  const int N = 6, T = 10, J = 24;
+  std::vector<float> v(N * T * J * 3);
+  for (auto& x : v) x = g(rng);
+  std::vector<int64_t> lengths = {4, 10, 7, 3, 9, 10};
+  // The same motion padded by hand (last valid frame repeated) and ragged with lengths.
+  std::vector<float> padded = v;
+  for (int i = 0; i < N; ++i)
+    for (int t = lengths[i]; t < T; ++t)
+      std::copy_n(v.begin() + (i * T + lengths[i] - 1) * J * 3, J * 3,
+                  padded.begin() + (i * T + t) * J * 3);
+  std::vector<float> other(v.size());
+  for (auto& x : other) x = g(rng) + 0.3f;
+  formats::WriteNpy(dir.File("ragged.npy"), formats::NpyArray::FromFloat({N, T, J, 3}, v));
+  formats::WriteNpy(dir.File("padded.npy"), formats::NpyArray::FromFloat({N, T, J, 3}, padded));
+  formats::WriteNpy(dir.File("lengths.npy"), formats::NpyArray::FromInt64({N}, lengths));
+  formats::WriteNpy(dir.File("other.npy"), formats::NpyArray::FromFloat({N, T, J, 3}, other));
+  const auto ragged = Json(RunDsag({"metrics", "mmd", "--real", dir.File("ragged.npy"),
+                                    "--lengths-real", dir.File("lengths.npy"), "--generated",
+                                    dir.File("other.npy"), "--json"}));
+  const auto by_hand = Json(RunDsag({"metrics", "mmd", "--real", dir.File("padded.npy"),
+                                     "--generated", dir.File("other.npy"), "--json"}));
+  EXPECT_NEAR(ragged["mmd_a"].get<double>(), by_hand["mmd_a"].get<double>(), 1e-9);
+  EXPECT_EQ(ragged["inputs"]["length_policy"], "pad_last");
+
+  formats::NpzArchive a, b;
+  a["poses"] = formats::NpyArray::FromFloat({N, T, J, 3}, padded);
+  a["labels"] = formats::NpyArray::FromInt64({N}, std::vector<int64_t>(N, 0));
+  b["arr_0"] = formats::NpyArray::FromFloat({N, T, J, 3}, other);
+  formats::WriteNpz(dir.File("a.npz"), a, true);
+  formats::WriteNpz(dir.File("b.npz"), b, false);
+  // The only member of b.npz is read without a key; a.npz's (beside labels) needs --key.
+  const auto npz = Json(RunDsag({"metrics", "mmd", "--real", dir.File("a.npz"), "--key", "poses",
+                                 "--generated", dir.File("b.npz"), "--key-generated", "arr_0",
+                                 "--json"}));
+  EXPECT_NEAR(npz["mmd_a"].get<double>(), by_hand["mmd_a"].get<double>(), 1e-9);
+  const auto missing =
+      RunDsag({"metrics", "mmd", "--real", dir.File("a.npz"), "--generated", dir.File("b.npz")});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("members: labels, poses"), std::string::npos) << missing.err;
+
+  // Different T without --frames: a clear error; with --frames, resampled.
+  formats::WriteNpy(dir.File("short.npy"),
+                    formats::NpyArray::FromFloat({N, 5, J, 3}, std::vector<float>(N * 5 * J * 3, 0.5f)));
+  const auto differ =
+      RunDsag({"metrics", "mmd", "--real", dir.File("padded.npy"), "--generated", dir.File("short.npy")});
+  EXPECT_EQ(differ.exit_code, 1);
+  EXPECT_NE(differ.err.find("--frames"), std::string::npos) << differ.err;
+  const auto resampled = Json(RunDsag({"metrics", "mmd", "--real", dir.File("padded.npy"), "--generated",
+                                       dir.File("short.npy"), "--frames", "8", "--length",
+                                       "resample", "--json"}));
+  EXPECT_EQ(resampled["frames"], 8);
+  EXPECT_EQ(resampled["inputs"]["length_policy"], "resample_linear");
+}
+
+// FID and diversity take an .npz of features; a dataset is sent to the
+// commands that make features.
+TEST(MetricsCommandsTest, FeaturesFromNpzAndDatasetsRefusedWithTheWayOut) {
+  TempDir dir;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  std::vector<double> f(60 * 4);
+  for (auto& x : f) x = g(rng);
+  std::vector<int64_t> labels(60);
+  for (int i = 0; i < 60; ++i) labels[i] = i % 3;
+  formats::NpzArchive z;
+  z["features"] = formats::NpyArray::FromDouble({60, 4}, f);
+  z["labels"] = formats::NpyArray::FromInt64({60}, labels);
+  formats::WriteNpz(dir.File("f.npz"), z, true);
+  formats::WriteNpy(dir.File("f.npy"), formats::NpyArray::FromDouble({60, 4}, f));
+  formats::WriteNpy(dir.File("l.npy"), formats::NpyArray::FromInt64({60}, labels));
+  const auto fid = Json(RunDsag({"metrics", "fid", dir.File("f.npz"), dir.File("f.npy"), "--json"}));
+  EXPECT_NEAR(fid["fid"].get<double>(), 0.0, 1e-9);
+  EXPECT_EQ(fid["n_real"], 60);
+  const auto from_npz = RunDsag({"metrics", "diversity", "--features", dir.File("f.npz"), "--json"});
+  const auto from_npy = RunDsag({"metrics", "diversity", "--features", dir.File("f.npy"), "--labels",
+                                 dir.File("l.npy"), "--json"});
+  EXPECT_EQ(Json(from_npz)["diversity"], Json(from_npy)["diversity"]);
+  EXPECT_EQ(Json(from_npz)["multimodality"], Json(from_npy)["multimodality"]);
+
+  formats::WriteDataset(dir.File("ds.h5"), TinyDataset());
+  const auto h5 = RunDsag({"metrics", "fid", dir.File("ds.h5"), dir.File("f.npy")});
+  EXPECT_EQ(h5.exit_code, 1);
+  EXPECT_NE(h5.err.find("classifier features"), std::string::npos) << h5.err;
+  const auto no_labels = RunDsag({"metrics", "diversity", "--features", dir.File("f.npy")});
+  EXPECT_EQ(no_labels.exit_code, 1);
+  EXPECT_NE(no_labels.err.find("--labels"), std::string::npos) << no_labels.err;
 }
 
 TEST(MetricsCommandsTest, FidFromSavedStatsEqualsFidFromFeatures) {
