@@ -49,6 +49,7 @@
 
 #include <cctype>
 #include <fstream>
+#include <optional>
 #include <iterator>
 #include <opencv2/core.hpp>
 
@@ -107,30 +108,54 @@ nlohmann::ordered_json HalfVsHalfMmd(const core::Dataset& truth, int64_t frames)
   return out;
 }
 
-// Step 5: a contact sheet of the first sequence of the first few classes and
-// an MP4 of the first two-actor sequence (or the first one).
-std::vector<std::string> RenderExamples(const formats::DatasetReader& reader, const fs::path& dir,
-                                        int classes) {
+// The pictures of the data path: for the first few classes, a contact sheet
+// of the truth's first sequence above prep's output of the same sequence
+// (what shows the refinement working; the truth alone where prep rejected
+// it), and an MP4 of the first two-actor sequence (or the first), truth
+// beside prep.
+std::vector<std::string> RenderExamples(const formats::DatasetReader& reader,
+                                        const formats::DatasetReader& prepped,
+                                        const fs::path& dir, int classes) {
   fs::create_directories(dir);
   std::vector<std::string> written;
   std::vector<bool> done(reader.class_names().size(), false);
   int64_t video = -1;
-  for (int64_t i = 0; i < reader.num_sequences(); ++i) {
-    const auto& meta = reader.metadata()[i];
-    if (video < 0 && meta.actors.size() > 1) video = i;
-    if (meta.label >= classes || done[meta.label]) continue;
-    done[meta.label] = true;
-    const core::Sequence q = reader.ReadSequence(i);
-    render::SequenceRenderer r(reader.skeleton(), q, {},
-                               reader.class_names()[q.label] + "  " + q.name);
-    written.push_back((dir / (q.name + ".png")).string());
-    render::WriteImage(written.back(), r.ContactSheet(8, 4));
-  }
+  const auto title = [](const formats::DatasetReader& r, const core::Sequence& q,
+                        const std::string& what) {
+    return what + ": " + r.class_names()[q.label] + "  " + q.name;
+  };
+  // Pass 0 takes sequences prep kept, pass 1 the truth alone for a class it kept none of.
+  for (int pass = 0; pass < 2; ++pass)
+    for (int64_t i = 0; i < reader.num_sequences(); ++i) {
+      const auto& meta = reader.metadata()[i];
+      const int64_t p = prepped.IndexOf(meta.name);
+      if (video < 0 && meta.actors.size() > 1 && p >= 0) video = i;
+      if ((pass == 0) != (p >= 0) || meta.label >= classes || done[meta.label]) continue;
+      done[meta.label] = true;
+      const core::Sequence q = reader.ReadSequence(i);
+      render::SequenceRenderer r(reader.skeleton(), q, {}, title(reader, q, "truth"));
+      cv::Mat sheet = r.ContactSheet(8, 4);
+      if (p >= 0) {
+        const core::Sequence pq = prepped.ReadSequence(p);
+        render::SequenceRenderer pr(prepped.skeleton(), pq, {}, title(prepped, pq, "prep"));
+        cv::Mat below = pr.ContactSheet(8, 4);
+        if (below.cols == sheet.cols) cv::vconcat(sheet, below, sheet);
+      }
+      written.push_back((dir / (q.name + ".png")).string());
+      render::WriteImage(written.back(), sheet);
+    }
   const core::Sequence q = reader.ReadSequence(video < 0 ? 0 : video);
-  render::SequenceRenderer r(reader.skeleton(), q, {},
-                             reader.class_names()[q.label] + "  " + q.name);
+  render::SequenceRenderer r(reader.skeleton(), q, {}, title(reader, q, "truth"));
+  std::vector<const render::SequenceRenderer*> parts = {&r};
+  std::optional<core::Sequence> pq;  // outlives the renderer, which holds a reference
+  std::optional<render::SequenceRenderer> pr;
+  if (const int64_t p = prepped.IndexOf(q.name); p >= 0) {
+    pq = prepped.ReadSequence(p);
+    pr.emplace(prepped.skeleton(), *pq, render::RenderOptions{}, title(prepped, *pq, "prep"));
+    parts.push_back(&*pr);
+  }
   written.push_back((dir / (q.name + ".mp4")).string());
-  render::WriteVideo(written.back(), {&r}, q.fps);
+  render::WriteVideo(written.back(), parts, q.fps);
   return written;
 }
 
@@ -236,6 +261,7 @@ int RunDemo(int argc, char** argv) {
     prep_options.source = format;
     prep::PrepInput prep_input;
     prep_input.root = (dir / "corpus").string();
+    prep::UseManifest("", &prep_input, &prep_options);  // the corpus's class table
     const std::string dataset = (dir / "dataset.h5").string();
     const prep::PrepReport pr =
         prep::RunPrep(prep_input, prep_options, dataset, /*resume=*/false,
@@ -380,7 +406,8 @@ int RunDemo(int argc, char** argv) {
     t = Clock::now();
     spdlog::info("[{}/{}] render{}", steps, steps, quick ? "" : ": real beside generated per class");
     if (!generated_path.empty()) pictures = RealBesideGenerated(dataset, generated_path, dir / "render");
-    std::vector<std::string> files = RenderExamples(reader, dir / "render", 4);
+    std::vector<std::string> files =
+        RenderExamples(reader, formats::DatasetReader(dataset), dir / "render", 4);
     files.insert(files.end(), pictures.begin(), pictures.end());
     report["render"] = {{"files", files}, {"seconds", Since(t)}};
 

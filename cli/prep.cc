@@ -1,6 +1,8 @@
 // dsag prep: estimator outputs -> tracked, filtered, refined, labelled
 // dataset (prep/pipeline.h does the work); dsag merge: shard outputs -> one
 // dataset.
+#include <spdlog/spdlog.h>
+
 #include <cstdio>
 
 #include "cli/commands.h"
@@ -32,7 +34,8 @@ int RunPrep(int argc, char** argv) {
                  "YAML config; the built-in default is configs/ntu_xpose.yaml (NTU-Xpose)");
   app.add_option("--set", sets, "Override one config key: --set filters.min_frames=40")->take_all();
   app.add_option("--manifest", manifest,
-                 "CSV mapping folder -> name, class and ids (for non-NTU folder names)");
+                 "CSV mapping folder -> name, class and ids; with label, class_name and source_id "
+                 "it is the class table ('': <in>/manifest.csv when it is one; none: NTU names)");
   app.add_option("--body-model", body_model,
                  "SMPL-X/SMPL-H/SMPL .npz for the rest skeleton (sets rest_offsets: body_model)");
   app.add_flag("--no-refine", no_refine, "Skip the refinement (refine.enabled: false)");
@@ -52,7 +55,7 @@ int RunPrep(int argc, char** argv) {
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     const OutputGuard guard({{out, "--out"}}, {{in, "--in"},
-                                              {manifest, "--manifest"},
+                                              {manifest == "none" ? "" : manifest, "--manifest"},
                                               {config, "--config"},
                                               {body_model, "--body-model"}});
     if (max_input_bytes > 0)
@@ -73,7 +76,7 @@ int RunPrep(int argc, char** argv) {
     options.Finalize(config.empty() ? "built-in configs/ntu_xpose.yaml" : config);
     prep::PrepInput input;
     input.root = in;
-    input.manifest = manifest;
+    prep::UseManifest(manifest, &input, &options);  // one class table per corpus
     input.stop_after = stop_after;
     if (!shard.empty()) {
       const auto k_n = prep::ParseShard(shard);

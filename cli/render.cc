@@ -1,5 +1,5 @@
 // dsag render: a sequence of a dataset as an MP4 or a contact-sheet PNG,
-// optionally side by side with a sequence of the same class from another file.
+// optionally side by side with the same sequence (or one of its class) from another file.
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
@@ -29,16 +29,37 @@ int64_t Select(const formats::DatasetReader& r, int64_t index, const std::string
   return index;
 }
 
-// First sequence of `other` whose class has the same name as `label` in `ref`.
-int64_t SameClass(const formats::DatasetReader& ref, int label,
-                  const formats::DatasetReader& other) {
-  const std::string& cls = ref.class_names().at(label);
+// The sequence of `other` to show beside `q` of `ref`: the one of the same
+// name (--pair name, the default: truth beside its prep output), or the first
+// of the same class (--pair class), matched by source id where both files
+// know it, else by name.
+int64_t Partner(const formats::DatasetReader& ref, const core::Sequence& q,
+                const formats::DatasetReader& other, const std::string& pair) {
+  if (pair == "name") {
+    const int64_t i = other.IndexOf(q.name);
+    if (i < 0)
+      throw core::InputError(other.path(), "/sequences/name",
+                             "no sequence named " + q.name +
+                                 " (--pair class shows one of the same class instead)");
+    return i;
+  }
+  const auto& names = ref.class_names();
+  const auto& ids = ref.class_source_ids();
+  if (q.label < 0 || q.label >= static_cast<int>(names.size()))
+    throw core::InputError(ref.path(), "/sequences/label",
+                           "sequence " + q.name + " has no class to pair by");
+  const int id = q.label < static_cast<int>(ids.size()) ? ids[q.label] : -1;
+  const auto& other_names = other.class_names();
+  const auto& other_ids = other.class_source_ids();
   for (int64_t i = 0; i < other.num_sequences(); ++i) {
     const int l = other.metadata()[i].label;
-    if (l >= 0 && l < static_cast<int>(other.class_names().size()) && other.class_names()[l] == cls)
-      return i;
+    if (l < 0 || l >= static_cast<int>(other_names.size())) continue;
+    const int oid = l < static_cast<int>(other_ids.size()) ? other_ids[l] : -1;
+    if (id >= 0 && oid >= 0 ? id == oid : other_names[l] == names[q.label]) return i;
   }
-  throw core::InputError(other.path(), "/classes/names", "no sequence of class '" + cls + "'");
+  throw core::InputError(other.path(), "/classes",
+                         "no sequence of class '" + names[q.label] + "' (source id " +
+                             std::to_string(id) + ")");
 }
 
 std::string Title(const formats::DatasetReader& r, const core::Sequence& q) {
@@ -66,7 +87,11 @@ int RunRender(int argc, char** argv) {
   app.add_option("--columns", columns, "Contact-sheet columns")->check(CLI::Range(1, 64));
   app.add_option("--size", size, "Frame size WxH");
   app.add_option("--fps", fps, "Video frame rate (default: the sequence's)")->default_str("");
-  app.add_option("--compare", compare, "Another .h5: a sequence of the same class beside it");
+  app.add_option("--compare", compare, "Another .h5: its sequence of the same name (or class) beside it");
+  std::string pair = "name";
+  app.add_option("--pair", pair, "How --compare picks its sequence: name (the same sequence) or class")
+      ->check(CLI::IsMember({"name", "class"}))
+      ->capture_default_str();
   app.add_option("--yaw", options.camera.yaw_deg, "Camera yaw, degrees");
   app.add_option("--pitch", options.camera.pitch_deg, "Camera pitch, degrees");
   app.add_option("--up", options.camera.up, "Up axis of the data: y, -y or z");
@@ -91,7 +116,7 @@ int RunRender(int argc, char** argv) {
     std::optional<formats::DatasetReader> other;
     if (!compare.empty()) {
       other.emplace(compare);
-      others.push_back(other->ReadSequence(SameClass(reader, q.label, *other)));
+      others.push_back(other->ReadSequence(Partner(reader, q, *other, pair)));
     }
     std::vector<render::SequenceRenderer> renderers;
     renderers.emplace_back(reader.skeleton(), q, options, Title(reader, q));

@@ -1,5 +1,7 @@
 #include "prep/ntu.h"
 
+#include <filesystem>
+
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
@@ -8,6 +10,8 @@
 #include <sstream>
 
 #include "core/error.h"
+
+#include <spdlog/spdlog.h>
 
 namespace dsag::prep {
 namespace {
@@ -178,12 +182,19 @@ std::vector<const ActionClass*> ClassTable::Kept() const {
   return out;
 }
 
+std::vector<const ActionClass*> ClassTable::Labelled() const {
+  if (!label_every_class) return Kept();
+  std::vector<const ActionClass*> out;
+  for (const auto& c : classes) out.push_back(&c);
+  return out;
+}
+
 int ClassTable::LabelOf(int source_id) const {
   int label = 0;
   for (const auto& c : classes) {
     const bool kept = select == "all" || c.keep;
     if (c.source_id == source_id) return kept ? label : -1;
-    if (kept) ++label;
+    if (kept || label_every_class) ++label;
   }
   return -2;
 }
@@ -253,6 +264,10 @@ std::vector<ManifestEntry> ParseManifest(const std::string& text, const std::str
     if (const std::string* v = get("source_id"); v && !v->empty())
       e.source_id = ParseInt(*v, path, where + ": source_id");
     if (const std::string* v = get("class_name")) e.class_name = *v;
+    if (const std::string* v = get("label"); v && !v->empty())
+      e.label = ParseInt(*v, path, where + ": label");
+    if (const std::string* v = get("actors"); v && !v->empty())
+      e.actors = ParseInt(*v, path, where + ": actors");
     if (e.source_id < 0 && e.class_name.empty())
       throw InputError(path, where, "has neither source_id nor class_name");
     if (const auto ntu = ParseNtuName(e.name)) {
@@ -285,6 +300,69 @@ std::vector<ManifestEntry> ParseManifest(const std::string& text, const std::str
     out.push_back(std::move(e));
   }
   return out;
+}
+
+std::optional<ClassTable> ManifestClassTable(const std::vector<ManifestEntry>& entries,
+                                             const ClassTable& config, const std::string& source) {
+  if (entries.empty()) return std::nullopt;
+  for (const ManifestEntry& e : entries)
+    if (e.label < 0 || e.class_name.empty() || e.source_id < 0) return std::nullopt;
+  std::map<int, const ManifestEntry*> first;  // label -> its first row
+  std::map<int, int> actors;                  // label -> most actors of its rows
+  for (const ManifestEntry& e : entries) {
+    const auto [it, fresh] = first.emplace(e.label, &e);
+    const ManifestEntry& f = *it->second;
+    if (!fresh && (f.class_name != e.class_name || f.source_id != e.source_id))
+      throw InputError(source, "line " + std::to_string(e.line),
+                       "label " + std::to_string(e.label) + " is class '" + e.class_name +
+                           "' (id " + std::to_string(e.source_id) + ") here but '" +
+                           f.class_name + "' (id " + std::to_string(f.source_id) + ") on line " +
+                           std::to_string(f.line));
+    actors[e.label] = std::max(actors[e.label], e.actors);
+  }
+  ClassTable table;
+  table.select = config.select;
+  table.label_every_class = true;
+  std::set<int> ids;
+  int expected = 0;
+  for (const auto& [label, e] : first) {
+    if (label != expected)
+      throw InputError(source, "label",
+                       "labels must be 0..C-1 without gaps; label " + std::to_string(expected) +
+                           " has no row");
+    ++expected;
+    if (!ids.insert(e->source_id).second)
+      throw InputError(source, "line " + std::to_string(e->line),
+                       "source_id " + std::to_string(e->source_id) + " names two labels");
+    ActionClass c;
+    c.source_id = e->source_id;
+    c.name = e->class_name;
+    c.keep = true;
+    c.note = "from " + source;
+    if (const ActionClass* known = config.Find(e->source_id)) {
+      c.actors = known->actors;
+      c.contact = known->contact;
+      c.keep = known->keep;
+    } else {
+      c.actors = std::max(1, actors[label]);
+    }
+    table.classes.push_back(std::move(c));
+  }
+  return table;
+}
+
+std::string FindCorpusManifest(const std::string& input_root) {
+  const std::filesystem::path p = std::filesystem::path(input_root) / "manifest.csv";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(p, ec)) return "";
+  std::vector<ManifestEntry> entries;
+  try {
+    entries = ReadManifest(p.string());
+  } catch (const InputError& e) {
+    spdlog::warn("not using {} as the class table: {}", p.string(), e.what());
+    return "";
+  }
+  return ManifestClassTable(entries, ClassTable(), p.string()) ? p.string() : "";
 }
 
 }  // namespace dsag::prep

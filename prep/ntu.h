@@ -48,6 +48,10 @@ struct ClassTable {
   // "keep": the classes whose keep flag is set; "all": every class in the
   // table (e.g. to measure the contact filter on the contact classes too).
   std::string select = "keep";
+  // Every class of the table has a label, its index (a corpus's own table,
+  // ManifestClassTable); the keep rule then only rejects the sequences of a
+  // class (class_not_kept), it never renumbers the others.
+  bool label_every_class = false;
 
   // Reads the table from `rows` (the config's `classes` list: id, name,
   // actors, contact, keep, note); throws InputError naming `source` and the
@@ -58,6 +62,9 @@ struct ClassTable {
 
   // The kept classes in label order (their order in the table).
   std::vector<const ActionClass*> Kept() const;
+  // The classes that have a label, in label order: Kept(), or every class
+  // with label_every_class.
+  std::vector<const ActionClass*> Labelled() const;
   // Label of source id `id`, -1 when the id is in the table but not kept,
   // -2 when it is not in the table.
   int LabelOf(int source_id) const;
@@ -72,7 +79,9 @@ struct ClassTable {
 // works as it is): folder (default: name), name (required), source_id or
 // class_name (one of them), setup, camera, performer, replication
 // (default -1, or the NTU name's ids when the name parses), split_<name>
-// (0/1 or train/test).
+// (0/1 or train/test); label and actors (optional, the synth corpus's: with
+// class_name and source_id on every row they make the manifest a class
+// table, see ManifestClassTable).
 struct ManifestEntry {
   std::string folder;
   std::string name;
@@ -80,7 +89,9 @@ struct ManifestEntry {
   std::string class_name;
   int setup = -1, camera = -1, performer = -1, replication = -1;
   std::map<std::string, uint8_t> splits;
-  int line = 0;  // 1-based line in the file, for messages.
+  int label = -1;   // the corpus's label of the class (-1: not given)
+  int actors = -1;  // people in the sample (-1: not given)
+  int line = 0;     // 1-based line in the file, for messages.
 };
 
 // Reads a manifest; throws InputError naming the file, the line and the
@@ -88,5 +99,23 @@ struct ManifestEntry {
 std::vector<ManifestEntry> ReadManifest(const std::string& path);
 // The same on the file's text; `source` names it in errors.
 std::vector<ManifestEntry> ParseManifest(const std::string& text, const std::string& source);
+
+// One class table for a corpus and its prep output (docs/PREP.md, "Class
+// tables"): a manifest whose every row gives label, class_name and source_id
+// (the synth corpus's manifest.csv) defines the classes, in label order, with
+// its names and ids, so prep's output and the corpus's truth.h5 label alike.
+// Each class keeps the config's actors, contact and keep flag for its id (the
+// manifest's largest actors count, and kept, for an id the config lacks) and
+// the config's classes_select; a class the rule leaves out keeps its label
+// (label_every_class) and its sequences are rejected as class_not_kept.
+// nullopt when the manifest is not such a table.
+// InputError naming `source` and the line when one label has two names or
+// ids, or the labels are not 0..C-1.
+std::optional<ClassTable> ManifestClassTable(const std::vector<ManifestEntry>& entries,
+                                             const ClassTable& config, const std::string& source);
+
+// The manifest prep reads without --manifest: <in>/manifest.csv when it is a
+// class table as above ("" otherwise).
+std::string FindCorpusManifest(const std::string& input_root);
 
 }  // namespace dsag::prep

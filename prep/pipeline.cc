@@ -1,5 +1,7 @@
 #include "prep/pipeline.h"
 
+#include <spdlog/spdlog.h>
+
 #include <tbb/parallel_for.h>
 
 #include <Eigen/Core>
@@ -218,7 +220,7 @@ core::Dataset EmptyDataset(const PrepOptions& options, const core::Skeleton& ske
                            const core::Provenance& provenance) {
   core::Dataset d;
   d.skeleton = skeleton;
-  for (const ActionClass* c : options.classes.Kept()) {
+  for (const ActionClass* c : options.classes.Labelled()) {
     d.class_names.push_back(c->name);
     d.class_source_ids.push_back(c->source_id);
   }
@@ -341,6 +343,24 @@ std::string PrepOptions::Check() const {
   if (std::string e = refine_options.Check(); !e.empty()) return "refine: " + e;
   if (classes.classes.empty()) return "classes: the class table is empty (give --config)";
   return classes.Check();
+}
+
+std::string UseManifest(const std::string& manifest_option, PrepInput* input,
+                        PrepOptions* options) {
+  input->manifest.clear();
+  if (manifest_option.empty()) {
+    input->manifest = FindCorpusManifest(input->root);
+    if (!input->manifest.empty())
+      spdlog::info("reading {} (the corpus's manifest: its class table, names and ids)",
+                   input->manifest);
+  } else if (manifest_option != "none") {
+    input->manifest = manifest_option;
+  }
+  if (!input->manifest.empty())
+    if (auto table = ManifestClassTable(ReadManifest(input->manifest), options->classes,
+                                        input->manifest))
+      options->classes = std::move(*table);
+  return input->manifest;
 }
 
 std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& options) {

@@ -127,6 +127,13 @@ struct VideoJob {
 // classes that are unknown or not kept become jobs with rejects. Throws
 // UsageError when the root is not a folder or the shard is invalid,
 // InputError for a bad manifest.
+// The class-table policy (docs/PREP.md, "Class tables"): `manifest_option`
+// as --manifest gives it ("": <input->root>/manifest.csv when it is a class
+// table; "none": no manifest) becomes input->manifest, and a manifest that
+// is a class table replaces options->classes. Returns the manifest used.
+std::string UseManifest(const std::string& manifest_option, PrepInput* input,
+                        PrepOptions* options);
+
 std::vector<VideoJob> ListVideos(const PrepInput& input, const PrepOptions& options);
 
 // The jobs of shard `index` of `count` (1-based): every count-th from the

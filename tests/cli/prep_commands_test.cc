@@ -83,6 +83,47 @@ TEST_F(PrepCommandsTest, PrepAndCompareReportWhatTheIssueAsks) {
   EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
 }
 
+// One class table per run: prep reads the corpus's manifest.csv and labels as
+// truth.h5 does; render --compare pairs the truth with prep's output by name.
+TEST_F(PrepCommandsTest, PrepKeepsTheCorpusClassTableAndRenderPairsByName) {
+  const std::string out = scratch_.File("out.h5");
+  const auto prep = RunDsag(Prep(out));
+  ASSERT_EQ(prep.exit_code, 0) << prep.err;
+  const formats::DatasetReader truth(Corpus() + "/truth.h5"), ds(out);
+  EXPECT_EQ(ds.class_names(), truth.class_names());
+  EXPECT_EQ(ds.class_source_ids(), truth.class_source_ids());
+  ASSERT_GT(ds.num_sequences(), 10);
+  for (const core::Sequence& q : ds.metadata()) {
+    const int64_t i = truth.IndexOf(q.name);
+    ASSERT_GE(i, 0) << q.name;
+    EXPECT_EQ(q.label, truth.metadata()[i].label) << q.name;
+  }
+  // --manifest none: the folder names and NTU's table.
+  const std::string ntu = scratch_.File("ntu.h5");
+  std::vector<std::string> args = Prep(ntu);
+  args.insert(args.end(), {"--manifest", "none"});
+  ASSERT_EQ(RunDsag(args).exit_code, 0);
+  const formats::DatasetReader n(ntu);
+  EXPECT_EQ(n.class_names().at(0), "drink water");
+  EXPECT_NE(n.class_names(), truth.class_names());
+
+  const std::string name = ds.metadata()[0].name;
+  const std::string png = scratch_.File("pair.png");
+  const auto by_name = RunDsag({"render", "--in", Corpus() + "/truth.h5", "--name", name,
+                                "--compare", out, "--out", png, "-q"});
+  EXPECT_EQ(by_name.exit_code, 0) << by_name.err;
+  EXPECT_TRUE(fs::exists(png));
+  // A truth sequence prep rejected has no partner by name: a clear error, or --pair class.
+  std::string rejected;
+  for (const core::Sequence& q : truth.metadata())
+    if (ds.IndexOf(q.name) < 0 && n.IndexOf(q.name) < 0) rejected = q.name;
+  ASSERT_FALSE(rejected.empty());
+  const auto missing = RunDsag({"render", "--in", Corpus() + "/truth.h5", "--name", rejected,
+                                "--compare", out, "--out", scratch_.File("m.png"), "-q"});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("--pair class"), std::string::npos) << missing.err;
+}
+
 TEST_F(PrepCommandsTest, ExitsOneWhenNothingSurvivesAndStillListsTheRejects) {
   const std::string out = scratch_.File("none.h5");
   // The release rule keeps no sequence of this corpus.

@@ -199,7 +199,7 @@ TEST(FilesTest, MmdCommandInputsTakeTheActionToMotionFilesAsTheyAre) {
   files.real = files.generated = Fixture("a2m_humanact12_generated_joints.npy");
   files.real_labels = files.generated_labels = Fixture("a2m_humanact12_generated_labels.npy");
   files.num_classes = 12;
-  const MmdResult result = MmdFromFiles(files, MmdOptions());
+  const MmdResult result = MmdFromFiles(files, MmdOptions()).result;
   EXPECT_EQ(result.n_real, 20);
   EXPECT_EQ(result.frames, 60);
   EXPECT_EQ(result.dim, 72);

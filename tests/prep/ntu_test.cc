@@ -23,6 +23,56 @@ TEST(NtuNameTest, ParsesTheFiveIdsAndIgnoresASuffix) {
   EXPECT_EQ(FormatNtuName(*n), "S017C003P020R002A060");
 }
 
+ClassTable ConfigTable() {
+  ClassTable t;
+  t.classes = {{1, "drink water", 1, false, true, ""},
+               {2, "eat meal", 1, false, false, "dropped"},
+               {58, "handshake", 2, true, true, ""}};
+  return t;
+}
+
+TEST(ManifestClassTableTest, TheCorpusNamesAndLabelsWithTheConfigsFlagsByID) {
+  const std::string csv =
+      "name,label,class_name,source_id,actors\n"
+      "S001C001P001R001A058,2,shake_hands,58,2\n"
+      "S001C001P001R001A001,0,wave,1,1\n"
+      "S002C001P001R001A002,1,nibble,2,1\n"
+      "S003C001P001R001A099,3,new_one,99,2\n";
+  const auto t = ManifestClassTable(ParseManifest(csv, "m.csv"), ConfigTable(), "m.csv");
+  ASSERT_TRUE(t);
+  ASSERT_EQ(t->Labelled().size(), 4u);
+  EXPECT_EQ(t->Labelled()[2]->name, "shake_hands");
+  EXPECT_EQ(t->Labelled()[2]->actors, 2);
+  EXPECT_TRUE(t->Labelled()[2]->contact);
+  EXPECT_EQ(t->Labelled()[3]->actors, 2);  // the manifest's, for an id the config lacks
+  // The config drops id 2: its label stays taken, its sequences are not kept.
+  EXPECT_EQ(t->LabelOf(1), 0);
+  EXPECT_EQ(t->LabelOf(2), -1);
+  EXPECT_EQ(t->LabelOf(58), 2);
+  EXPECT_EQ(t->LabelOf(99), 3);
+  EXPECT_EQ(t->LabelOf(7), -2);
+}
+
+TEST(ManifestClassTableTest, NotATableOrAnInconsistentOne) {
+  // Without labels (an ordinary manifest): not a class table.
+  EXPECT_FALSE(ManifestClassTable(ParseManifest("name,source_id\nA,1\n", "m.csv"), ConfigTable(),
+                                  "m.csv"));
+  const auto error = [](const std::string& csv) {
+    try {
+      ManifestClassTable(ParseManifest(csv, "m.csv"), ConfigTable(), "m.csv");
+    } catch (const core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error("name,label,class_name,source_id\nA,0,wave,1\nB,0,kick,2\n").find("line 3"),
+            std::string::npos);
+  EXPECT_NE(error("name,label,class_name,source_id\nA,0,wave,1\nB,2,kick,2\n").find("gaps"),
+            std::string::npos);
+  EXPECT_NE(error("name,label,class_name,source_id\nA,0,wave,1\nB,1,kick,1\n").find("two labels"),
+            std::string::npos);
+}
+
 TEST(NtuNameTest, RejectsWhatIsNotAnNtuName) {
   for (const char* bad : {"", "S017C003P020R002A06", "s017C003P020R002A060", "S017X003P020R002A060",
                           "S017C003P020R002A06x", "S017C003P020R002A0601", "video_0001"})
