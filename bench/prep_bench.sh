@@ -25,7 +25,7 @@ corpus() {  # name format per_class
 timed() {  # label threads args...
   local label=$1 threads=$2
   shift 2
-  /usr/bin/time -f "%e %U %S %M" -o time.txt "$dsag" prep --threads "$threads" -q "$@" > prep.json || true
+  /usr/bin/time -f "%e %U %S %M" -o time.txt "$dsag" prep --threads "$threads" -q --json "$@" > prep.json || true
   read -r wall user sys rss < time.txt
   local frames seconds
   frames=$(grep '"frames"' prep.json | tr -dc 0-9)

@@ -14,7 +14,7 @@ run() {
   local out="$scratch/$name"
   rm -rf "$out"
   /usr/bin/time -f "%e %U %S %M" -o "$scratch/time.txt" \
-    "$dsag" synth --out "$out" --threads 2 -q "$@" > "$scratch/summary.json"
+    "$dsag" synth --out "$out" --threads 2 -q --json "$@" > "$scratch/summary.json"
   read -r wall user sys rss < "$scratch/time.txt"
   local files bytes
   files=$(grep '"files"' "$scratch/summary.json" | tr -dc 0-9)

@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include <spdlog/spdlog.h>
@@ -142,6 +143,45 @@ nlohmann::ordered_json JsonNumber(double value) {
 
 void PrintJson(const nlohmann::json& json) { std::cout << json.dump(2) << "\n"; }
 void PrintJson(const nlohmann::ordered_json& json) { std::cout << json.dump(2) << "\n"; }
+
+namespace {
+
+std::string SummaryValue(const nlohmann::ordered_json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_float()) {
+    char buffer[64];
+    std::snprintf(buffer, sizeof(buffer), "%.4g", v.get<double>());
+    return buffer;
+  }
+  if (v.is_object()) {
+    std::string out;
+    for (const auto& [key, item] : v.items())
+      out += (out.empty() ? "" : ", ") + key + " " + SummaryValue(item);
+    return out.empty() ? "none" : out;
+  }
+  if (v.is_array()) {
+    std::string out;
+    for (const auto& item : v) out += (out.empty() ? "" : ", ") + SummaryValue(item);
+    return out.empty() ? "none" : out;
+  }
+  return v.dump();
+}
+
+}  // namespace
+
+void PrintSummary(const nlohmann::ordered_json& summary, bool json, const std::string& title) {
+  if (json) return PrintJson(summary);
+  size_t width = 0;
+  for (const auto& [key, value] : summary.items()) width = std::max(width, key.size());
+  std::string out = title + "\n";
+  for (const auto& [key, value] : summary.items())
+    out += "  " + key + std::string(width + 2 - key.size(), ' ') + SummaryValue(value) + "\n";
+  std::cout << out;
+}
+
+void AddJsonFlag(CLI::App* app, bool* json) {
+  app->add_flag("--json", *json, "Print the summary as one JSON object (default: text)");
+}
 
 std::string DsagVersion() { return core::Version(); }
 std::string GitSha() { return core::GitSha(); }

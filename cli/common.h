@@ -69,6 +69,13 @@ nlohmann::ordered_json JsonNumber(double value);
 void PrintJson(const nlohmann::json& json);
 void PrintJson(const nlohmann::ordered_json& json);
 
+// A command's summary on stdout: with --json the object itself (one JSON
+// document), else a short text of `title` and one "key  value" line per
+// field (an object's fields on one line, "name value, ...").
+void PrintSummary(const nlohmann::ordered_json& summary, bool json, const std::string& title);
+// --json on a command whose stdout is a summary: "Print the summary as one JSON object".
+void AddJsonFlag(CLI::App* app, bool* json);
+
 std::string DsagVersion();
 std::string GitSha();
 

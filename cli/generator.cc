@@ -324,7 +324,7 @@ int RunGenerate(int argc, char** argv) {
   AddCommonOptions(&app, &common);
   app.add_option("--checkpoint", c.checkpoint, "RUN/last.pt of dsag train")->required();
   app.add_option("--out", c.out, "Generated set .h5 (dataset schema, source=generated)")->required();
-  app.add_option("--per-class", c.per_class, "Sequences per class")->default_str("");
+  app.add_option("--per-class", c.per_class, "Sequences per class (default: none; give it or --like)")->default_str("");
   app.add_option("--like", c.like, "Dataset whose split part's class counts to match");
   app.add_option("--split", c.split, "With --like: xsub:test | xset:test | NAME[:part]")->capture_default_str();
   app.add_option("--classes", c.classes, "Only these classes (names or source ids)")->delimiter(',');
@@ -344,14 +344,19 @@ int RunExportModel(int argc, char** argv) {
   AddCommonOptions(&app, &common);
   app.add_option("checkpoint", in, "RUN/last.pt of dsag train")->required();
   app.add_option("--out", out, "state_dict .pt (torch.load; the release's Model loads it)")->required();
+  bool json = false;
+  AddJsonFlag(&app, &json);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     const OutputGuard guard({{out, "--out"}}, {{in, "CHECKPOINT"}});
     model::LoadedGenerator g = model::LoadGenerator(in);
     const auto bytes = formats::SerializeTorchStateDict(classifier::ExportState(*g.net));
     formats::WriteFileAtomic(out, bytes.data(), bytes.size());
-    std::cout << fmt::format("wrote {}: {} tensors, {} parameters\n", out,
-                             classifier::NamedState(*g.net).size(), g.net->NumParameters());
+    const nlohmann::ordered_json report = {{"out", out},
+                                           {"tensors", classifier::NamedState(*g.net).size()},
+                                           {"parameters", g.net->NumParameters()},
+                                           {"bytes", bytes.size()}};
+    PrintSummary(report, json, "dsag export-model: wrote " + out);
     return kExitOk;
   });
 }

@@ -148,7 +148,7 @@ int RunMetrics(int argc, char** argv) {
   score_app->add_option("--baseline", score.baseline, "A previous metrics.json: exit 3 on a regression")
       ->check(CLI::ExistingFile);
   score_app->add_option("--tolerance", tolerance, "Allowed worsening, relative to the baseline (5% or 0.05)");
-  score_app->add_option("--tolerance-abs", score.tolerance_abs, "Allowed worsening, absolute (instead)")->default_str("");
+  score_app->add_option("--tolerance-abs", score.tolerance_abs, "Allowed worsening, absolute, instead of --tolerance (default: none)")->default_str("");
   score_app->add_option("--cache", score.cache, "Real-feature cache folder ('': $XDG_CACHE_HOME/dsag)");
   score_app->add_flag("--no-cache", score.no_cache, "Neither read nor write the feature cache");
   score_app->add_option("--block-size", score.options.mmd_block, "Rows per MMD GEMM block");

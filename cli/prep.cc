@@ -24,8 +24,9 @@ int RunPrep(int argc, char** argv) {
   CommonOptions common;
   std::string in, out, config, source, manifest, body_model, shard;
   std::vector<std::string> sets;
-  bool no_refine = false, resume = false;
+  bool no_refine = false, resume = false, json = false;
   AddCommonOptions(&app, &common);
+  AddJsonFlag(&app, &json);
   app.add_option("--in", in, "Folder with one subfolder per video")->required();
   app.add_option("--out", out, "Output dataset (.h5), written atomically")->required();
   app.add_option("--source", source, "expose | vibe (default: the config's)")
@@ -49,7 +50,7 @@ int RunPrep(int argc, char** argv) {
       ->check(WholeAtLeast(0));
   int64_t stop_after = -1;
   app.add_option("--stop-after", stop_after,
-                 "Stop after N more videos without writing --out (continue with --resume)")
+                 "Stop after N more videos without writing --out (continue with --resume; default: none, run to the end)")
       ->check(WholeAtLeast(0))
       ->default_str("");
   return RunCommand(app, argc, argv, [&] {
@@ -100,7 +101,7 @@ int RunPrep(int argc, char** argv) {
     bar.Finish();
     nlohmann::ordered_json reasons = nlohmann::ordered_json::object();
     for (const auto& [reason, count] : report.rejects_by_reason) reasons[reason] = count;
-    PrintJson(nlohmann::ordered_json{
+    PrintSummary(nlohmann::ordered_json{
         {"in", in},
         {"out", out},
         {"source", options.source},
@@ -118,7 +119,7 @@ int RunPrep(int argc, char** argv) {
         {"refine", options.refine},
         {"seconds", report.time_s},
         {"frames_per_second", report.time_s > 0 ? report.frames / report.time_s : 0.0},
-        {"threads", runtime.threads()}});
+        {"threads", runtime.threads()}}, json, "dsag prep: " + in + " -> " + out);
     if (report.internal_errors > 0) return kExitInternal;
     if (report.stopped) {
       std::fprintf(stderr, "dsag prep: stopped as asked; run again with --resume to go on\n");
@@ -146,7 +147,9 @@ int RunMerge(int argc, char** argv) {
   std::string out;
   std::vector<std::string> inputs;
   prep::MergeOptions options;
+  bool json = false;
   AddCommonOptions(&app, &common);
+  AddJsonFlag(&app, &json);
   app.add_option("OUT", out, "Output dataset (.h5), written atomically")->required();
   app.add_flag("--allow-partial", options.allow_partial_shards,
                "Merge prep shards even when some of the N are missing");
@@ -158,11 +161,12 @@ int RunMerge(int argc, char** argv) {
     const OutputGuard guard({{out, "OUT"}}, guarded);
     core::Provenance provenance = core::MakeProvenance("", CommandLine(argc, argv), "");
     const prep::MergeReport report = prep::MergeDatasets(inputs, out, provenance, options);
-    PrintJson(nlohmann::ordered_json{{"out", out},
-                                     {"inputs", report.inputs},
-                                     {"sequences", report.sequences},
-                                     {"frames", report.frames},
-                                     {"rejects", report.rejects}});
+    PrintSummary(nlohmann::ordered_json{{"out", out},
+                                        {"inputs", report.inputs},
+                                        {"sequences", report.sequences},
+                                        {"frames", report.frames},
+                                        {"rejects", report.rejects}},
+                 json, "dsag merge: " + std::to_string(inputs.size()) + " files -> " + out);
     return kExitOk;
   });
 }

@@ -22,6 +22,8 @@ int RunRefine(int argc, char** argv) {
   app.add_option("--config", config, "YAML config (configs/refine.yaml lists every key)");
   app.add_option("--method", method, "ceres | savgol | one-euro | none (default: the config's)")
       ->check(CLI::IsMember({"ceres", "savgol", "one-euro", "none"}));
+  bool json = false;
+  AddJsonFlag(&app, &json);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     // --out equal to --in is an atomic in-place rewrite.
@@ -48,7 +50,7 @@ int RunRefine(int argc, char** argv) {
     dataset.provenance =
         core::MakeProvenance(dataset.provenance.source, CommandLine(argc, argv), binder.Dump());
     formats::WriteDataset(out, dataset);
-    PrintJson(nlohmann::ordered_json{
+    PrintSummary(nlohmann::ordered_json{
         {"in", in},
         {"out", out},
         {"method", options.method},
@@ -61,7 +63,7 @@ int RunRefine(int argc, char** argv) {
         {"rejected", report.rejected},
         {"seconds", report.time_s},
         {"frames_per_second", report.time_s > 0 ? report.frames / report.time_s : 0.0},
-        {"threads", runtime.threads()}});
+        {"threads", runtime.threads()}}, json, "dsag refine: " + in + " -> " + out);
     return kExitOk;
   });
 }

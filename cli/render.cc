@@ -98,6 +98,8 @@ int RunRender(int argc, char** argv) {
   app.add_flag("--ortho", ortho, "Orthographic camera");
   app.add_flag("--no-insets", no_insets, "No magnified hands");
   app.add_flag("--no-grid", no_grid, "No ground grid");
+  bool json = false;
+  AddJsonFlag(&app, &json);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     const OutputGuard guard({{out, "--out"}}, {{in, "--in"}, {compare, "--compare"}});
@@ -136,7 +138,12 @@ int RunRender(int argc, char** argv) {
             "so both have the same number of rows");
       render::WriteImage(out, render::SideBySide(sheets));
     }
-    spdlog::info("wrote {}", out);
+    nlohmann::ordered_json summary = {{"out", out},
+                                      {"kind", video ? "video" : "contact_sheet"},
+                                      {"sequence", q.name},
+                                      {"frames", q.num_frames}};
+    if (!others.empty()) summary["beside"] = {{"file", compare}, {"sequence", others[0].name}};
+    PrintSummary(summary, json, "dsag render: wrote " + out);
     return kExitOk;
   });
 }

@@ -35,6 +35,8 @@ int RunSynth(int argc, char** argv) {
          "vibe: old = protocol 3 unaligned (joblib 0.14, default), new = protocol 4 aligned")
       ->check(CLI::IsMember({"old", "new"}));
   app.add_flag("--force", force, "Write into a non-empty folder, replacing a previous corpus");
+  bool json = false;
+  AddJsonFlag(&app, &json);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
     const OutputGuard guard({{out, "--out", /*folder=*/true}}, {{config, "--config"}});
@@ -53,7 +55,7 @@ int RunSynth(int argc, char** argv) {
         core::MakeProvenance("synth", CommandLine(argc, argv), binder.Dump()));
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    PrintJson(nlohmann::ordered_json{{"out", out},
+    PrintSummary(nlohmann::ordered_json{{"out", out},
                                      {"format", format},
                                      {"classes", options.corpus.classes},
                                      {"sequences", s.sequences},
@@ -62,7 +64,8 @@ int RunSynth(int argc, char** argv) {
                                      {"files", s.files},
                                      {"bytes", s.bytes},
                                      {"seconds", seconds},
-                                     {"threads", runtime.threads()}});
+                                     {"threads", runtime.threads()}},
+                 json, "dsag synth: " + out);
     return kExitOk;
   });
 }

@@ -2,7 +2,7 @@
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 if(NOT DSAG_WITH_TORCH)
   # These run commands of dsag-torch, which needs libtorch.
-  list(FILTER _tests EXCLUDE REGEX "(classifier_commands|score_commands|generator_commands|demo|basics)_test\\.cc$")
+  list(FILTER _tests EXCLUDE REGEX "(classifier_commands|score_commands|generator_commands|demo|basics|help|json_output)_test\\.cc$")
 endif()
 foreach(_src ${_tests})
   get_filename_component(_name ${_src} NAME_WE)
@@ -11,3 +11,8 @@ foreach(_src ${_tests})
                              DSAG_PYTHON="${DSAG_PYTHON}")
   add_dependencies(cli_${_name} dsag)
 endforeach()
+
+# The help test compares `--help` with the option structs' defaults.
+if(TARGET cli_help_test)
+  target_link_libraries(cli_help_test PRIVATE dsag_prep dsag_metrics)
+endif()

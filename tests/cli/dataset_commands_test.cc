@@ -153,7 +153,7 @@ TEST_F(DatasetCommandsTest, RenderRejectsBadSelections) {
 TEST_F(DatasetCommandsTest, RefineWritesAValidDatasetWithItsSummaryColumns) {
   for (const char* method : {"ceres", "savgol", "one-euro", "none"}) {
     const std::string out = dir_.File(std::string("refined-") + method + ".h5");
-    const auto r = RunDsag({"refine", "--in", path_, "--out", out, "--method", method});
+    const auto r = RunDsag({"refine", "--in", path_, "--out", out, "--method", method, "--json"});
     ASSERT_EQ(r.exit_code, 0) << method << ": " << r.err;
     const auto j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j["sequences"], 6) << method;

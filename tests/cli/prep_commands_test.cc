@@ -51,7 +51,8 @@ class PrepCommandsTest : public ::testing::Test {
   // Per-class 1 films camera 1, replication 1 only: the release rule would
   // reject everything.
   static std::vector<std::string> Prep(const std::string& out) {
-    return {"prep", "--in", Corpus(), "--out", out, "--set", "filters.front_facing.mode=off", "-q"};
+    return {"prep", "--in",  Corpus(), "--out", out, "--set", "filters.front_facing.mode=off",
+            "-q",   "--json"};
   }
   static TempDir* dir_;
   TempDir scratch_;
@@ -215,7 +216,7 @@ TEST_F(PrepCommandsTest, ShardsThenMergeGiveTheSameSequences) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   const std::string merged = scratch_.File("merged.h5"), whole = scratch_.File("whole.h5");
-  const auto m = RunDsag({"merge", merged, shards[1], shards[0]});
+  const auto m = RunDsag({"merge", merged, shards[1], shards[0], "--json"});
   ASSERT_EQ(m.exit_code, 0) << m.err;
   EXPECT_EQ(nlohmann::json::parse(m.out)["sequences"], 18);
   ASSERT_EQ(RunDsag(Prep(whole)).exit_code, 0);

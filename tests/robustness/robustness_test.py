@@ -225,12 +225,12 @@ class FullDisk(Workspace):
         self.assertFalse([n for n in journal if ".tmp-" in n], journal)
         # Space freed: --resume ends with every video, none as an internal error.
         subprocess.run(["mount", "-o", "remount,size=128m", self.mount], check=True)
-        rc, text, err = dsag("prep", "--in", big, "--out", out, "--resume", "-q")
+        rc, text, err = dsag("prep", "--in", big, "--out", out, "--resume", "-q", "--json")
         self.assertEqual(rc, 0, err)
         resumed = json.loads(text)
         self.assertGreater(resumed["resumed"], 0)
         self.assertEqual(resumed["internal_errors"], 0)
-        rc, text, err = dsag("prep", "--in", big, "--out", self.path("whole.h5"), "-q")
+        rc, text, err = dsag("prep", "--in", big, "--out", self.path("whole.h5"), "-q", "--json")
         whole = json.loads(text)
         for key in ("videos", "sequences", "frames", "rejects", "rejects_by_reason"):
             self.assertEqual(resumed[key], whole[key], key)
