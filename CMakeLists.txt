@@ -30,6 +30,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(GIF REQUIRED)  # giflib: animated GIFs of render
 if(DSAG_WITH_TORCH)
   find_package(Torch REQUIRED)
 endif()

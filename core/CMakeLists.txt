@@ -9,6 +9,7 @@ dsag_library(core
     logging.cc
     version.cc
     file_io.cc
+    canonical.cc
   DEPS
     Eigen3::Eigen TBB::tbb spdlog::spdlog fmt::fmt)
 # Only version.cc sees the revision, so a new commit recompiles one file.

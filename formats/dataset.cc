@@ -259,6 +259,23 @@ void WriteContents(h5::File& file, const std::string& path, const core::Dataset&
     h5::WriteArray<uint8_t>(file, "/sequences/split_" + split, {N}, values, table);
   }
   for (const std::string& column : column_names) {
+    if (const std::vector<ColumnCode>* codes = ColumnCodes(column)) {
+      // A code: int32 and its names, so h5py users need not read refiner.h.
+      std::vector<int32_t> values;
+      for (const auto& s : d.sequences) {
+        const auto it = s.columns.find(column);
+        values.push_back(it == s.columns.end() || !std::isfinite(it->second)
+                             ? kMissingCode
+                             : static_cast<int32_t>(std::lround(it->second)));
+      }
+      h5::WriteArray<int32_t>(file, "/sequences/" + column, {N}, values, table);
+      std::string names;
+      for (const ColumnCode& c : *codes)
+        names += (names.empty() ? "" : ";") + std::to_string(c.value) + "=" + c.name;
+      file.SetStringAttribute("/sequences/" + column, "codes", names);
+      file.SetIntAttribute("/sequences/" + column, "missing", kMissingCode);
+      continue;
+    }
     std::vector<double> values;
     for (const auto& s : d.sequences) {
       const auto it = s.columns.find(column);
@@ -488,6 +505,30 @@ std::string SequenceLabel(int64_t i, const std::vector<std::string>& names) {
 
 }  // namespace
 
+const std::vector<ColumnCode>* ColumnCodes(const std::string& column) {
+  // The codes refine/refiner.cc writes (tests/refine keeps the two equal).
+  static const std::vector<ColumnCode> method = {
+      {0, "none"}, {1, "ceres"}, {2, "savgol"}, {3, "one-euro"}};
+  static const std::vector<ColumnCode> status = {{0, "ok"},        {1, "not_converged"},
+                                                 {2, "failed"},    {3, "too_short"},
+                                                 {4, "empty"},     {5, "unrefined"}};
+  static const std::vector<ColumnCode> termination = {
+      {-1, "not_solved"}, {0, "convergence"}, {1, "no_convergence"}, {2, "failure"}};
+  if (column == "refine_method") return &method;
+  if (column == "refine_status") return &status;
+  // refine_p<k>_status / refine_p<k>_termination
+  if (column.rfind("refine_p", 0) == 0) {
+    size_t i = 8;
+    while (i < column.size() && std::isdigit(static_cast<unsigned char>(column[i]))) ++i;
+    if (i > 8 && i < column.size()) {
+      const std::string rest = column.substr(i);
+      if (rest == "_status") return &status;
+      if (rest == "_termination") return &termination;
+    }
+  }
+  return nullptr;
+}
+
 std::string DatasetWriteOptions::Check() const {
   if (chunk_frames < 1 || chunk_frames > (int64_t{1} << 20))
     return "chunk_frames must be in [1, 1048576], got " + std::to_string(chunk_frames);
@@ -557,9 +598,10 @@ bool LoadMetadata(const h5::File& file, Metadata* meta, std::vector<Problem>* pr
   }
   int64_t version = 0;
   if (!loader.IntAttribute("/", "format_version", &version)) return false;
-  if (version != kDatasetFormatVersion) {
+  if (version < kOldestDatasetFormatVersion || version > kDatasetFormatVersion) {
     loader.Add("/", "format_version " + std::to_string(version) +
                         " is not supported (this build reads " +
+                        std::to_string(kOldestDatasetFormatVersion) + " to " +
                         std::to_string(kDatasetFormatVersion) + ")");
     return false;
   }
@@ -706,7 +748,18 @@ bool LoadMetadata(const h5::File& file, Metadata* meta, std::vector<Problem>* pr
         }
         splits[member.substr(6)] = std::move(*values);
       } else if (StartsWith(member, "refine_") || StartsWith(member, "filter_")) {
-        if (auto values = loader.Floats(path, "N", N)) columns[member] = std::move(*values);
+        if (version >= 2 && ColumnCodes(member) != nullptr) {
+          // Format 2: an int32 code, kMissingCode where a sequence has none.
+          if (auto codes = loader.Ints(path, "N", N)) {
+            std::vector<double> values(codes->size());
+            for (size_t i = 0; i < codes->size(); ++i)
+              values[i] = (*codes)[i] == kMissingCode ? std::numeric_limits<double>::quiet_NaN()
+                                                      : static_cast<double>((*codes)[i]);
+            columns[member] = std::move(values);
+          }
+        } else if (auto values = loader.Floats(path, "N", N)) {
+          columns[member] = std::move(*values);
+        }
       }
     }
   }

@@ -23,7 +23,21 @@
 namespace dsag::formats {
 
 inline constexpr char kDatasetFormat[] = "dsag-dataset";
-inline constexpr int kDatasetFormatVersion = 1;
+// 2: code columns (refine_method, refine_status, refine_p<k>_status,
+// refine_p<k>_termination) are int32 with their names in a `codes`
+// attribute; 1: every column float64. Both are read.
+inline constexpr int kDatasetFormatVersion = 2;
+inline constexpr int kOldestDatasetFormatVersion = 1;
+
+// A code column's values and names ("0=ok;1=not_converged;..."), or nullptr
+// for a measurement column. In memory codes are doubles like every column;
+// on disk (format 2) they are int32, kMissingCode where a sequence has none.
+struct ColumnCode {
+  int value;
+  const char* name;
+};
+const std::vector<ColumnCode>* ColumnCodes(const std::string& column);
+inline constexpr int32_t kMissingCode = -2147483647 - 1;
 // Value of a split_<name> column for a sequence that is in neither part.
 inline constexpr uint8_t kSplitUnassigned = 255;
 

@@ -1,5 +1,7 @@
 #include "refine/refiner.h"
 
+#include "formats/dataset.h"
+
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
@@ -441,11 +443,11 @@ std::vector<Segment> FrameSegments(const std::vector<uint8_t>& usable) {
   return out;
 }
 
+// The refine_method code, from the dataset format's one table of codes.
 int MethodCode(const std::string& method) {
-  if (method == "ceres") return 1;
-  if (method == "savgol") return 2;
-  if (method == "one-euro") return 3;
-  return 0;
+  for (const formats::ColumnCode& c : *formats::ColumnCodes("refine_method"))
+    if (method == c.name) return c.value;
+  return 0;  // "none"
 }
 
 }  // namespace

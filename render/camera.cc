@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace dsag::render {
 namespace {
@@ -13,12 +14,14 @@ constexpr double kPi = 3.14159265358979323846;
 // rest template faces).
 Eigen::Vector3d ForwardFor(const std::string& up) {
   if (up == "z") return Eigen::Vector3d(0, -1, 0);
+  if (up == "-z") return Eigen::Vector3d(0, 1, 0);
   if (up == "-y") return Eigen::Vector3d(0, 0, -1);  // Camera frame: the subject faces the camera.
   return Eigen::Vector3d(0, 0, 1);
 }
 
 Eigen::Vector3d UpFor(const std::string& up) {
   if (up == "z") return Eigen::Vector3d(0, 0, 1);
+  if (up == "-z") return Eigen::Vector3d(0, 0, -1);
   if (up == "-y") return Eigen::Vector3d(0, -1, 0);
   return Eigen::Vector3d(0, 1, 0);
 }
@@ -26,8 +29,8 @@ Eigen::Vector3d UpFor(const std::string& up) {
 }  // namespace
 
 bool CameraOptions::Check(std::string* error) const {
-  if (up != "y" && up != "-y" && up != "z") {
-    *error = "camera up axis must be y, -y or z, found '" + up + "'";
+  if (up != "y" && up != "-y" && up != "z" && up != "-z") {
+    *error = "camera up axis must be y, -y, z or -z, found '" + up + "'";
     return false;
   }
   if (!(fov_deg > 1 && fov_deg < 170)) {
@@ -64,15 +67,40 @@ Camera::Camera(const CameraOptions& options, int width, int height)
 }
 
 void Camera::Fit(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  target_ = 0.5 * (lo + hi);
-  // Half the largest side of the box (the diagonal wastes a third of the
-  // frame on an upright figure), at least 0.5 m so a still pose is not huge.
-  const double radius = std::max(0.5, 0.55 * (hi - lo).maxCoeff());
-  const double fill = 0.85;
-  const double half_extent_px = 0.5 * fill * std::min(width_, height_);
-  ortho_px_per_m_ = half_extent_px / radius;
-  radius_ = radius;
-  distance_ = radius * focal_px_ / half_extent_px + radius;
+  std::vector<Eigen::Vector3d> corners;
+  for (int c = 0; c < 8; ++c)
+    corners.emplace_back((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(), (c & 4) ? hi.z() : lo.z());
+  FitPoints(corners);
+}
+
+void Camera::FitPoints(const std::vector<Eigen::Vector3d>& points) {
+  // The points seen from the camera (rotation only): their extent across and
+  // up the image sets the scale, at least 0.4 m half-size so a still pose is
+  // not blown up; they fill 88% of the width or height, whichever binds.
+  Eigen::Vector3d vlo = Eigen::Vector3d::Constant(1e300), vhi = -vlo;
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d v = view_from_world_ * p;
+    vlo = vlo.cwiseMin(v);
+    vhi = vhi.cwiseMax(v);
+  }
+  if (points.empty()) vlo = vhi = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d vc = 0.5 * (vlo + vhi);
+  target_ = view_from_world_.transpose() * vc;
+  const double hx = std::max(0.4, 0.5 * (vhi.x() - vlo.x()));
+  const double hy = std::max(0.4, 0.5 * (vhi.y() - vlo.y()));
+  const double fill = 0.88;
+  const double half_w = 0.5 * fill * width_, half_h = 0.5 * fill * height_;
+  ortho_px_per_m_ = std::min(half_w / hx, half_h / hy);
+  radius_ = std::max(hx, hy);
+  // Perspective: every point must project inside; a point nearer the eye
+  // (view z towards it) spreads more, so each one bounds the distance.
+  distance_ = 0;
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d v = view_from_world_ * p - vc;
+    distance_ = std::max(distance_, v.z() + focal_px_ * std::abs(v.x()) / half_w);
+    distance_ = std::max(distance_, v.z() + focal_px_ * std::abs(v.y()) / half_h);
+  }
+  distance_ = std::max({distance_, focal_px_ * hx / half_w, focal_px_ * hy / half_h});
 }
 
 Eigen::Vector3d Camera::ToView(const Eigen::Vector3d& world) const {

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 namespace dsag::render {
 
@@ -15,7 +16,8 @@ struct CameraOptions {
   double yaw_deg = 30.0;    // Rotation about the up axis; 0 looks along -forward (at the face).
   double pitch_deg = 15.0;  // Elevation above the horizontal plane; positive looks down.
   double fov_deg = 40.0;    // Vertical field of view (perspective).
-  // Up axis of the data: "y", "-y" (camera-frame estimator output) or "z".
+  // Up axis of the data: "y", "-y" (camera-frame estimator output), "z" or
+  // "-z" (core::DetectUpAxis tells it from the data).
   std::string up = "y";
   bool Check(std::string* error) const;
 };
@@ -24,9 +26,13 @@ class Camera {
  public:
   Camera(const CameraOptions& options, int width, int height);
 
-  // Frames the axis-aligned box [lo, hi] (world) so that it fills ~80% of the
-  // image: sets the target to its centre and the distance/scale to fit.
+  // Frames the axis-aligned box [lo, hi] (world) as seen from the camera so
+  // that it fills 88% of the image's width or height (whichever binds): sets
+  // the target to its centre and the distance/scale to fit.
   void Fit(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+  // The same for a cloud of points (every joint of a sequence): tighter than
+  // their box, whose corners waste the frame when seen at an angle.
+  void FitPoints(const std::vector<Eigen::Vector3d>& points);
 
   // Pixel coordinates (x right, y down) of a world point; depth > 0 in front.
   Eigen::Vector2d Project(const Eigen::Vector3d& world, double* depth = nullptr) const;

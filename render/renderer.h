@@ -30,6 +30,8 @@ struct RenderOptions {
   bool Check(std::string* error) const;
 };
 
+class Canvas;
+
 // Renders one sequence (any topology; joints from Sequence::actors[p].joints).
 // The camera is fitted once to the whole sequence so the view does not jump.
 class SequenceRenderer {
@@ -42,15 +44,21 @@ class SequenceRenderer {
 
   // Draws frame t into `image` (reallocated to height x width, CV_8UC3).
   void RenderFrame(int t, cv::Mat* image) const;
+  // Draws frame t on any canvas (raster or SVG; renderer.cc).
+  void Draw(int t, Canvas& canvas) const;
+  // The frames a contact sheet of `count` shows: evenly spaced, first and last included.
+  std::vector<int> SheetFrames(int count) const;
+  const RenderOptions& options() const { return options_; }
 
   // `count` evenly spaced frames (first and last included) tiled in rows of
   // `columns` images, each scaled to `tile_width` pixels wide.
   cv::Mat ContactSheet(int count, int columns, int tile_width = 320) const;
 
  private:
-  void DrawGrid(cv::Mat* image) const;
-  void DrawActor(int actor, int t, cv::Mat* image) const;
-  void DrawHandInsets(int t, cv::Mat* image) const;
+  void DrawGrid(Canvas& canvas) const;
+  void DrawActor(int actor, int t, Canvas& canvas) const;
+  void DrawHandInsets(int t, Canvas& canvas) const;
+  void DrawLegend(Canvas& canvas) const;
 
   const core::Skeleton& skeleton_;
   const core::Sequence& sequence_;
@@ -62,15 +70,21 @@ class SequenceRenderer {
   std::vector<int> left_hand_, right_hand_;  // Wrist first, then finger joints.
 };
 
+// The contact sheets of `renderers` side by side as one SVG document
+// (vector: lines, circles and text, for paper figures); tiles at each
+// renderer's frame size, the frames ContactSheet would show.
+std::string SvgSheet(const std::vector<const SequenceRenderer*>& renderers, int count, int columns);
+
 // Horizontally joins images of the same height (e.g. real | generated).
 cv::Mat SideBySide(const std::vector<cv::Mat>& images);
 
-// Writes frames [0, num_frames) of each renderer side by side as an MP4
-// (OpenCV VideoWriter, fourcc mp4v) to `path`, atomically (temp + rename).
-// Renderers with fewer frames hold their last frame. Throws InputError if the
-// encoder cannot be opened.
-void WriteVideo(const std::string& path, const std::vector<const SequenceRenderer*>& renderers,
-                double fps);
+// Writes frames [0, num_frames) of each renderer side by side as an MP4 to
+// `path`, atomically (temp + rename): H.264 (fourcc avc1) where OpenCV's
+// FFmpeg backend has an encoder, else MPEG-4 Part 2 (mp4v) with a warning.
+// Returns the codec written ("h264" or "mpeg4"). Renderers with fewer frames
+// hold their last frame. Throws InputError if no encoder can be opened.
+std::string WriteVideo(const std::string& path,
+                       const std::vector<const SequenceRenderer*>& renderers, double fps);
 
 // Writes an image (PNG/JPEG by extension) atomically; throws InputError on failure.
 void WriteImage(const std::string& path, const cv::Mat& image);

@@ -12,7 +12,7 @@ PACKAGES=(
   clang libclang-rt-14-dev clang-format
   # libraries (DESIGN.md, "Real components")
   libeigen3-dev libceres-dev libhdf5-dev libtbb-dev libcli11-dev
-  libopencv-dev
+  libopencv-dev libgif-dev
   libtorch-dev libopenblas-dev
   libyaml-cpp-dev libspdlog-dev libfmt-dev nlohmann-json3-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev

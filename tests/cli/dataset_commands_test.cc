@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "formats/dataset.h"
+#include "formats/npy.h"
 #include "tests/cli/run_dsag.h"
 #include "tests/cli/tiny_dataset.h"
 
@@ -121,8 +122,57 @@ TEST_F(DatasetCommandsTest, RenderWritesAContactSheetOfTheRequestedLayout) {
                           "--sheet", "6", "--columns", "3"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const cv::Mat img = cv::imread(png);
-  EXPECT_EQ(img.cols, 3 * 320);
-  EXPECT_EQ(img.rows, 2 * 240);
+  EXPECT_EQ(img.cols, 3 * 640);  // tiles at --size (640x480 by default)
+  EXPECT_EQ(img.rows, 2 * 480);
+  // --size is the tile size: 800x800 in two columns is a 1600 x 1600 sheet of 4.
+  const auto big = RunDsag({"render", "--in", path_, "--index", "0", "--out", png, "--sheet", "4",
+                            "--columns", "2", "--size", "800x800", "-q"});
+  ASSERT_EQ(big.exit_code, 0) << big.err;
+  const cv::Mat sheet = cv::imread(png);
+  EXPECT_EQ(sheet.cols, 1600);
+  EXPECT_EQ(sheet.rows, 1600);
+}
+
+// The other outputs: H.264 MP4, an animated GIF, a vector SVG sheet; NumPy
+// inputs with the up axis told from the data.
+TEST_F(DatasetCommandsTest, RenderWritesGifSvgAndNumpyInputsRightSideUp) {
+  const auto mp4 = RunDsag({"render", "--in", path_, "--index", "0", "--out", dir_.File("a.mp4"),
+                            "--size", "320x240", "--json", "-q"});
+  ASSERT_EQ(mp4.exit_code, 0) << mp4.err;
+  const auto m = nlohmann::json::parse(mp4.out);
+  EXPECT_TRUE(m["codec"] == "h264" || m["codec"] == "mpeg4") << m;
+  const auto gif = RunDsag({"render", "--in", path_, "--index", "0", "--out", dir_.File("a.gif"),
+                            "--size", "160x120", "-q"});
+  ASSERT_EQ(gif.exit_code, 0) << gif.err;
+  std::ifstream g(dir_.File("a.gif"), std::ios::binary);
+  char magic[6] = {};
+  g.read(magic, 6);
+  EXPECT_EQ(std::string(magic, 6), "GIF89a");
+  const auto svg = RunDsag({"render", "--in", path_, "--index", "0", "--out", dir_.File("a.svg"),
+                            "--sheet", "2", "-q"});
+  ASSERT_EQ(svg.exit_code, 0) << svg.err;
+  std::ifstream v(dir_.File("a.svg"));
+  const std::string text((std::istreambuf_iterator<char>(v)), {});
+  EXPECT_NE(text.find("<svg xmlns="), std::string::npos);
+  EXPECT_NE(text.find("<line"), std::string::npos);
+  const auto bad = RunDsag({"render", "--in", path_, "--out", dir_.File("a.bmp")});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find(".gif"), std::string::npos) << bad.err;
+
+  // A NumPy set with y down (action2motion's habit): drawn with up = -y.
+  const formats::DatasetReader reader(path_);
+  const core::Sequence q = reader.ReadSequence(0);
+  std::vector<float> flipped = q.actors[0].joints;
+  for (size_t k = 1; k < flipped.size(); k += 3) flipped[k] = -flipped[k];
+  formats::WriteNpy(dir_.File("gen.npy"),
+                    formats::NpyArray::FromFloat({1, q.num_frames, 52, 3}, flipped));
+  const auto numpy = RunDsag({"render", "--in", dir_.File("gen.npy"), "--out", dir_.File("n.png"),
+                              "--sheet", "2", "--json", "-q"});
+  ASSERT_EQ(numpy.exit_code, 0) << numpy.err;
+  EXPECT_EQ(nlohmann::json::parse(numpy.out)["up"], "-y");
+  const auto forced = RunDsag({"render", "--in", dir_.File("gen.npy"), "--out", dir_.File("n.png"),
+                               "--sheet", "2", "--up", "y", "--json", "-q"});
+  EXPECT_EQ(nlohmann::json::parse(forced.out)["up"], "y");
 }
 
 TEST_F(DatasetCommandsTest, RenderComparesTwoFilesInOneVideo) {

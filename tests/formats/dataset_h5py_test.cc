@@ -67,6 +67,7 @@ core::Dataset FormulaDataset() {
     if (s != 1) q.splits["cv"] = static_cast<uint8_t>((s + 1) % 2);
     if (s != 2) q.columns["refine_jitter"] = 0.5 * s;
     q.columns["filter_contact_m"] = 0.25 * s;
+    if (s != 1) q.columns["refine_status"] = s % 3;
     for (int p = 0; p < kShapes[s].second; ++p) {
       core::ActorMotion a;
       for (int t = 0; t < q.num_frames; ++t) {

@@ -621,23 +621,23 @@ TEST_F(DatasetValidateTest, ReportsNaNInJointsWithItsFrameAndActor) {
   EXPECT_THROW(reader.ReadSequence(1), core::InputError);
 }
 
-TEST_F(DatasetValidateTest, RejectsFormatVersion2Clearly) {
+TEST_F(DatasetValidateTest, RejectsFormatVersion3Clearly) {
   EditWithHdf5(path_, [](hid_t file) {
     const hid_t attr = H5Aopen(file, "format_version", H5P_DEFAULT);
-    const int64_t two = 2;
-    ASSERT_GE(H5Awrite(attr, H5T_NATIVE_INT64, &two), 0);
+    const int64_t three = 3;
+    ASSERT_GE(H5Awrite(attr, H5T_NATIVE_INT64, &three), 0);
     H5Aclose(attr);
   });
   const ValidationReport report = ValidateDataset(path_);
   EXPECT_FALSE(report.ok);
   EXPECT_TRUE(
-      AnyContains(report.problems, "format_version 2 is not supported (this build reads 1)"))
+      AnyContains(report.problems, "format_version 3 is not supported (this build reads 1 to 2)"))
       << report.Summary();
   try {
     DatasetReader reader(path_);
     ADD_FAILURE() << "expected InputError";
   } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("format_version 2 is not supported (this build reads 1)"),
+    EXPECT_NE(std::string(e.what()).find("format_version 3 is not supported (this build reads 1 to 2)"),
               std::string::npos)
         << e.what();
   }

@@ -79,8 +79,14 @@ def table():
         "split_cv": np.array([255 if s == 1 else (s + 1) % 2 for s in range(N)], np.uint8),
         "refine_jitter": np.array([math.nan if s == 2 else 0.5 * s for s in range(N)], np.float64),
         "filter_contact_m": np.array([0.25 * s for s in range(N)], np.float64),
+        # A code column (format 2): int32, its names in `codes`, -2**31 where missing.
+        "refine_status": np.array([MISSING if s == 1 else s % 3 for s in range(N)], np.int32),
     }
     return cols
+
+
+MISSING = -2**31
+STATUS_CODES = "0=ok;1=not_converged;2=failed;3=too_short;4=empty;5=unrefined"
 
 
 def frames():
@@ -141,7 +147,10 @@ def check(path):
         expect(f.attrs["format"] == "dsag-dataset" and isinstance(f.attrs["format"], str),
                "attribute format: %r" % f.attrs["format"])
         version = f.attrs["format_version"]
-        expect(isinstance(version, np.integer) and version == 1, "format_version: %r" % version)
+        expect(isinstance(version, np.integer) and version == 2, "format_version: %r" % version)
+        codes = f["sequences/refine_status"].attrs
+        expect(codes["codes"] == STATUS_CODES and codes["missing"] == MISSING,
+               "refine_status attributes: %r" % dict(codes))
         for key, value in PROVENANCE.items():
             got = f.attrs[key]
             expect(isinstance(got, str) and got == value, "attribute %s: %r" % (key, got))
@@ -213,6 +222,8 @@ def write(path):
         put(f, "classes/source_ids", CLASS_IDS, np.int32)
         put(f, "sequences/name", np.array([name(s) for s in range(N)], dtype=object))
         for key, values in table().items():
+            if key == "refine_status":  # format 1: every column float64, NaN where missing
+                values = np.where(values == MISSING, math.nan, values).astype(np.float64)
             put(f, "sequences/" + key, values)
         put(f, "sequences/rest_offsets", re)
         put(f, "frames/joints", jo)

@@ -67,7 +67,7 @@ TEST(SynthPythonInteropTest, NumpyJoblibAndH5pyLoadWhatSynthWrites) {
                                      c.format,   "--classes",
                                      "5",        "--per-class",
                                      "1",        "--threads",
-                                     "2",        "-q",
+                                     "2",        "-q",  "--json",
                                      "--config", WriteConfig(dir, c.exact, c.extra_config)};
     args.insert(args.end(), c.flags.begin(), c.flags.end());
     const CommandResult r = RunDsag(args);

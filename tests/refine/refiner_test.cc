@@ -55,6 +55,22 @@ MotionErrors Refined(const SyntheticTrack& t, const std::string& method,
   return CompareActor(Smplh52(), m, t.truth, t.observed.valid.data());
 }
 
+// The codes refine writes are the ones the dataset format names (format 2's
+// `codes` attributes): one table, two users.
+TEST(RefineTest, StatusAndTerminationCodesAreTheFormatsNames) {
+  const auto* status = formats::ColumnCodes("refine_status");
+  ASSERT_NE(status, nullptr);
+  for (const formats::ColumnCode& c : *status)
+    EXPECT_STREQ(StatusName(static_cast<RefineStatus>(c.value)), c.name);
+  EXPECT_EQ(formats::ColumnCodes("refine_p3_status"), status);
+  const auto* termination = formats::ColumnCodes("refine_p0_termination");
+  ASSERT_NE(termination, nullptr);
+  EXPECT_STREQ(termination->at(1).name, "convergence");  // 0, as RefineSequence writes
+  EXPECT_EQ(termination->at(1).value, 0);
+  EXPECT_EQ(formats::ColumnCodes("refine_p0_final_cost"), nullptr);
+  EXPECT_EQ(formats::ColumnCodes("refine_px_status"), nullptr);
+}
+
 TEST(RefineTest, ReducesPositionAndAccelerationErrorOfNoisyTracks) {
   ErrorAccumulator raw, ceres, savgol, one_euro;
   for (uint32_t seed = 1; seed <= 3; ++seed) {

@@ -7,7 +7,13 @@
 #include "core/error.h"
 #include "core/sequence.h"
 #include "core/skeleton.h"
+#include <gif_lib.h>
+
+#include <Eigen/Core>
+
+#include "core/rest_template.h"
 #include "render/chart.h"
+#include "render/gif_writer.h"
 #include "render/renderer.h"
 
 namespace dsag::render {
@@ -54,21 +60,22 @@ cv::Vec3b At(const cv::Mat& m, int x, int y) { return m.at<cv::Vec3b>(y, x); }
 TEST(RenderTest, BoneIsDrawnWhereTheOrthographicProjectionPutsIt) {
   const auto s = TwoJoints();
   // One frame, root at x=-1 and child at x=+1: the fitted camera centres on 0
-  // and maps 1 m to 0.5 * 0.85 * 480 / 1.1 = 185.45 px.
+  // and the 2 m wide box fills 88% of the 640 px width: 1 m = 0.44 * 640 = 281.6 px
+  // (the height, 0.4 m at least, would allow more).
   const auto q = StaticSequence(s, {-1, 0, 0, 1, 0, 0}, 1);
   SequenceRenderer r(s, q, Plain(), "");
   cv::Mat img;
   r.RenderFrame(0, &img);
   ASSERT_EQ(img.cols, 640);
   ASSERT_EQ(img.rows, 480);
-  // The bone (left chain: BGR 200,110,30) passes through x = 320 + 0.5 * 185.45.
-  EXPECT_EQ(At(img, 413, 240), cv::Vec3b(200, 110, 30));
+  // The bone (left chain: BGR 200,110,30) passes through x = 320 + 0.5 * 281.6.
+  EXPECT_EQ(At(img, 461, 240), cv::Vec3b(200, 110, 30));
   EXPECT_EQ(At(img, 320, 240), cv::Vec3b(200, 110, 30));
   // Well above the bone: background.
-  EXPECT_EQ(At(img, 413, 200), cv::Vec3b(250, 250, 250));
+  EXPECT_EQ(At(img, 461, 200), cv::Vec3b(250, 250, 250));
   // The projection itself agrees.
   const auto p = r.camera().Project({0.5, 0, 0});
-  EXPECT_NEAR(p.x(), 320 + 0.5 * 0.5 * 0.85 * 480 / 1.1, 1e-9);
+  EXPECT_NEAR(p.x(), 320 + 0.5 * 0.44 * 640, 1e-9);
   EXPECT_NEAR(p.y(), 240, 1e-9);
 }
 
@@ -161,6 +168,101 @@ TEST(RenderTest, Mp4ReopensWithTheRightFrameCountAndSize) {
   int entries = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir)) entries += e.is_regular_file();
   EXPECT_EQ(entries, 1);
+  std::filesystem::remove_all(dir);
+}
+
+// A standing figure (the rest template) fills the frame's height, in either
+// projection, not a third of it.
+TEST(RenderTest, TheMotionsBoxFillsTheFrame) {
+  const auto s = core::MakeSkeleton(core::Topology::kSmplh52);
+  const auto offsets = core::RestOffsets(s);
+  std::vector<float> joints(s.num_joints() * 3);
+  std::vector<Eigen::Vector3d> pos(s.num_joints());
+  for (int j = 0; j < s.num_joints(); ++j) {
+    Eigen::Vector3d o(offsets[3 * j], offsets[3 * j + 1], offsets[3 * j + 2]);
+    pos[j] = (j == 0 ? Eigen::Vector3d(0, 0.95, 0) : pos[s.parents[j]]) + o;
+    for (int k = 0; k < 3; ++k) joints[3 * j + k] = static_cast<float>(pos[j][k]);
+  }
+  const auto q = StaticSequence(s, joints, 1);
+  for (const auto projection : {Projection::kOrthographic, Projection::kPerspective}) {
+    auto o = Plain();
+    o.camera.projection = projection;
+    o.camera.pitch_deg = 15;
+    o.camera.yaw_deg = 30;
+    SequenceRenderer r(s, q, o, "");
+    double top = 1e9, bottom = -1e9;
+    for (const auto& x : pos) {
+      const auto px = r.camera().Project(x);
+      top = std::min(top, px.y());
+      bottom = std::max(bottom, px.y());
+      EXPECT_GT(px.x(), 0);
+      EXPECT_LT(px.x(), 640);
+    }
+    EXPECT_GT(bottom - top, 0.75 * 480) << static_cast<int>(projection);
+    EXPECT_GE(top, 0);
+    EXPECT_LE(bottom, 480);
+  }
+}
+
+// Two actors: the second in its own colours (not a grey tint), with a legend.
+TEST(RenderTest, SecondActorHasItsOwnColoursAndALegend) {
+  const auto s = TwoJoints();
+  core::Sequence q = StaticSequence(s, {-1, 0, 0, -0.2f, 0, 0}, 1, 2);
+  for (size_t k = 0; k < q.actors[1].joints.size(); k += 3) q.actors[1].joints[k] += 1.2f;
+  SequenceRenderer r(s, q, Plain(), "");
+  cv::Mat img;
+  r.RenderFrame(0, &img);
+  int teal = 0, legend = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      if (At(img, x, y) == cv::Vec3b(150, 140, 0)) (y < 60 ? legend : teal)++;
+  EXPECT_GT(teal, 50);    // actor 2's left chain
+  EXPECT_GT(legend, 10);  // its swatch in the legend
+}
+
+// The SVG sheet holds the same tiles as the raster one, as vector elements.
+TEST(RenderTest, SvgSheetHasOneClippedGroupPerTile) {
+  const auto s = TwoJoints();
+  const auto q = StaticSequence(s, {-1, 0, 0, 1, 0, 0}, 30);
+  auto o = Plain();
+  o.width = 200, o.height = 100;
+  SequenceRenderer r(s, q, o, "title <&>");
+  const std::string svg = SvgSheet({&r, &r}, 4, 2);
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
+  EXPECT_NE(svg.find("width=\"800\" height=\"200\""), std::string::npos) << svg.substr(0, 200);
+  size_t groups = 0;
+  for (size_t at = 0; (at = svg.find("<g transform", at)) != std::string::npos; ++at) ++groups;
+  EXPECT_EQ(groups, 8u);
+  EXPECT_NE(svg.find("stroke=\"#1e6ec8\""), std::string::npos);  // the left chain, BGR 200,110,30
+  EXPECT_NE(svg.find("title &lt;&amp;&gt;"), std::string::npos);
+  EXPECT_EQ(svg.substr(svg.size() - 7), "</svg>\n");
+}
+
+TEST(RenderTest, GifHasEveryFrameAtTheFrameSize) {
+  const auto dir = std::filesystem::temp_directory_path() / "dsag-gif-test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "a.gif").string();
+  std::vector<cv::Mat> frames;
+  for (int t = 0; t < 5; ++t) frames.emplace_back(60, 80, CV_8UC3, cv::Scalar(40 * t, 100, 250 - 40 * t));
+  WriteGif(path, frames, 25);
+  int error = 0;
+  GifFileType* gif = DGifOpenFileName(path.c_str(), &error);
+  ASSERT_NE(gif, nullptr);
+  ASSERT_EQ(DGifSlurp(gif), GIF_OK);
+  EXPECT_EQ(gif->SWidth, 80);
+  EXPECT_EQ(gif->SHeight, 60);
+  EXPECT_EQ(gif->ImageCount, 5);
+  GraphicsControlBlock gcb;
+  ASSERT_EQ(DGifSavedExtensionToGCB(gif, 0, &gcb), GIF_OK);
+  EXPECT_EQ(gcb.DelayTime, 4);  // 25 fps
+  // The last frame's colour survives the palette: BGR (160, 100, 90).
+  const GifColorType& c =
+      gif->SavedImages[4].ImageDesc.ColorMap->Colors[gif->SavedImages[4].RasterBits[0]];
+  EXPECT_NEAR(c.Red, 90, 8);
+  EXPECT_NEAR(c.Green, 100, 8);
+  EXPECT_NEAR(c.Blue, 160, 8);
+  DGifCloseFile(gif, &error);
+  EXPECT_THROW(WriteGif(path, {}, 25), core::InputError);
   std::filesystem::remove_all(dir);
 }
 
