@@ -20,17 +20,24 @@ if(DSAG_WITH_TORCH)
   add_subdirectory(model)
 endif()
 
-# The docs' examples run as tests: every ```sh and ```python block of a page,
-# in order, in one fresh folder (tests/docs/snippets_test.sh).
-set(DSAG_SNIPPET_DOCS FORMAT)  # reads a small prep output with h5py
-if(DSAG_WITH_TORCH)
-  list(APPEND DSAG_SNIPPET_DOCS METRICS)  # trains a classifier
-  list(APPEND DSAG_SNIPPET_DOCS MODEL)    # trains a generator
-endif()
-foreach(_doc ${DSAG_SNIPPET_DOCS})
+# The docs' examples run as tests: every ```sh and ```python block of every
+# page (docs/*.md and the README), in order, in one fresh folder
+# (tests/docs/snippets_test.sh); a block that cannot run says why before it.
+file(GLOB _docs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/docs/*.md)
+list(APPEND _docs ${CMAKE_SOURCE_DIR}/README.md)
+set(DSAG_TORCH_SNIPPET_DOCS METRICS MODEL)  # train a classifier, a generator
+foreach(_path ${_docs})
+  get_filename_component(_doc ${_path} NAME_WE)
+  file(STRINGS ${_path} _blocks REGEX "^```(sh|python)$")
+  if(NOT _blocks)
+    continue()
+  endif()
+  if(NOT DSAG_WITH_TORCH AND _doc IN_LIST DSAG_TORCH_SNIPPET_DOCS)
+    continue()
+  endif()
   add_test(NAME docs_${_doc}_snippets
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/snippets_test.sh
-                   ${CMAKE_SOURCE_DIR}/docs/${_doc}.md $<TARGET_FILE_DIR:dsag> ${DSAG_PYTHON})
+                   ${_path} $<TARGET_FILE_DIR:dsag> ${DSAG_PYTHON})
 endforeach()
 
 # The environment around the readers (tests/robustness/): concurrent runs,
