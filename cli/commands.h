@@ -20,5 +20,6 @@ int RunClassifier(int argc, char** argv);
 int RunTrain(int argc, char** argv);
 int RunGenerate(int argc, char** argv);
 int RunExportModel(int argc, char** argv);
+int RunExport(int argc, char** argv);
 
 }  // namespace dsag::cli

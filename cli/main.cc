@@ -96,6 +96,8 @@ const std::vector<Command>& Commands() {
        "a dataset against a reference (mpjpe, accel, actors)"},
       {"refine", Companion::kCore, DSAG_CORE(RunRefine),
        "re-refine a dataset (temporal smoothness, single-axis fingers)"},
+      {"export", Companion::kCore, DSAG_CORE(RunExport),
+       "a dataset as NumPy npz or HumanML3D joints"},
       {"classifier", Companion::kTorch, DSAG_TORCH(RunClassifier),
        "describe | train | eval | features | import | export: the skeleton classifier"},
       {"train", Companion::kTorch, DSAG_TORCH(RunTrain),

@@ -26,6 +26,7 @@ dsag_library(prep
     ntu.cc
     pipeline.cc
     compare.cc
+    export.cc
     ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)

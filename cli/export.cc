@@ -1,0 +1,47 @@
+// dsag export: a dataset in other tools' files (prep/export.h).
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/output_guard.h"
+#include "core/error.h"
+#include "prep/export.h"
+
+namespace dsag::cli {
+
+int RunExport(int argc, char** argv) {
+  CLI::App app("Write a dataset as NumPy (npz) or HumanML3D joints (humanml3d)", "dsag export");
+  CommonOptions common;
+  std::string in, to, out, split;
+  std::vector<std::string> names;
+  bool json = false;
+  AddCommonOptions(&app, &common);
+  app.add_option("--in", in, "Dataset (.h5)")->required()->check(CLI::ExistingFile);
+  app.add_option("--to", to,
+                 "npz (one archive: joints, lengths, labels, names, classes, splits, fps) or "
+                 "humanml3d (one (T,22,3) .npy per actor-sequence + index.csv)")
+      ->required()
+      ->check(CLI::IsMember({"npz", "humanml3d"}));
+  app.add_option("--out", out, "npz: the .npz file; humanml3d: a new folder")->required();
+  app.add_option("--split", split, "Only this split part, e.g. xsub:test ('': every sequence)");
+  app.add_option("--names", names, "Only these sequences (comma-separated)")->delimiter(',');
+  AddJsonFlag(&app, &json);
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    const OutputGuard guard({{out, "--out", /*folder=*/to == "humanml3d"}}, {{in, "--in"}});
+    prep::ExportSelection selection;
+    if (!split.empty()) selection.split = formats::ParseSplit(split, "--split");
+    selection.names = names;
+    const prep::ExportReport r = to == "npz" ? prep::ExportNpz(in, out, selection)
+                                             : prep::ExportHumanMl3d(in, out, selection);
+    PrintSummary(nlohmann::ordered_json{{"in", in},
+                                        {"to", to},
+                                        {"out", out},
+                                        {"sequences", r.sequences},
+                                        {"frames", r.frames},
+                                        {"files", r.files},
+                                        {"bytes", r.bytes}},
+                 json, "dsag export: " + in + " -> " + out + " (" + to + ")");
+    return kExitOk;
+  });
+}
+
+}  // namespace dsag::cli

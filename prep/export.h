@@ -1,0 +1,43 @@
+// dsag export: a dataset in the files other tools read (docs/FORMAT.md,
+// "Export"). Reads the dataset one sequence at a time.
+//
+//   npz        one archive, what a NumPy user wants in one np.load: joints
+//              (N, T, P, J, 3) float32 zero-padded past each length, valid
+//              (N, T, P), lengths, labels, names, class names and ids, the
+//              split columns, fps, the skeleton's names and parents
+//   humanml3d  one (T, 22, 3) float32 .npy per actor-sequence (the 22 SMPL
+//              body joints, HumanML3D's new_joints layout, metres, y up as
+//              stored; no re-canonicalisation) plus index.csv
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "formats/split.h"
+
+namespace dsag::prep {
+
+struct ExportSelection {
+  formats::SplitSelector split;    // empty name: every sequence
+  std::vector<std::string> names;  // non-empty: only these (each must exist)
+};
+
+struct ExportReport {
+  int64_t sequences = 0;
+  int64_t frames = 0;
+  int64_t files = 0;
+  int64_t bytes = 0;
+};
+
+// The indices `selection` picks in `path`'s dataset, in file order.
+// InputError naming the file for a name it lacks or an empty selection.
+std::vector<int64_t> SelectForExport(const std::string& path, const ExportSelection& selection);
+
+ExportReport ExportNpz(const std::string& in, const std::string& out,
+                       const ExportSelection& selection);
+// `out` is a folder (created; must be empty or absent).
+ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
+                             const ExportSelection& selection);
+
+}  // namespace dsag::prep
