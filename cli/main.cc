@@ -85,7 +85,7 @@ const std::vector<Command>& Commands() {
       {"topology", Companion::kCore, DSAG_CORE(RunTopology),
        "joint names and parents of smplh52 | smplx55 | smpl24 | ntu25"},
       {"render", Companion::kRender, DSAG_RENDER(RunRender),
-       "sequences as MP4 videos or contact-sheet PNGs"},
+       "videos (MP4, GIF) and contact sheets (PNG, SVG) of sequences"},
       {"synth", Companion::kCore, DSAG_CORE(RunSynth),
        "synthetic NTU-style corpus in ExPose/VIBE layouts + truth"},
       {"prep", Companion::kCore, DSAG_CORE(RunPrep),

@@ -93,6 +93,15 @@ MmdRun MmdFromFiles(const MmdFiles& files, const MmdOptions& options) {
         s == &gen_spec && !files.key_generated.empty() ? files.key_generated : files.key;
     if (formats::DetectMotionFile(s->path) == formats::MotionFileKind::kNpz) s->key = key;
   }
+  {
+    const bool real_npz = formats::DetectMotionFile(files.real) == formats::MotionFileKind::kNpz;
+    const bool gen_npz = formats::DetectMotionFile(files.generated) == formats::MotionFileKind::kNpz;
+    if (!files.key_generated.empty() && !gen_npz)
+      throw core::UsageError("--key-generated: " + files.generated +
+                             " is not an .npz (the option names a member of one)");
+    if (!files.key.empty() && !real_npz && !gen_npz)
+      throw core::UsageError("--key: neither input is an .npz (the option names a member of one)");
+  }
   if (!files.real_split.empty()) real_spec.split = formats::ParseSplit(files.real_split, "--split");
   if (!files.generated_split.empty())
     gen_spec.split = formats::ParseSplit(files.generated_split, "--split-generated");

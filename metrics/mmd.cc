@@ -429,7 +429,7 @@ MmdResult ComputeMmd(const SequenceView& real, const SequenceView& generated,
       throw core::InputError(
           generated_name, "N",
           fmt::format("variant {} pairs the sets row by row and needs equal N: {} has {}, {} has "
-                      "{} (compare only at equal N)",
+                      "{} (compare only at equal N; `dsag metrics score` draws equal counts per class)",
                       variant, real_name, result.n_real, generated_name, result.n_generated));
     if (result.n_real < min_rows)
       throw core::InputError(real_name, "N",

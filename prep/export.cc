@@ -137,6 +137,8 @@ ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
                            "smplx55 or smpl24");
   const int J = s.num_joints();
   std::error_code ec;
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    throw core::InputError(out, "", "exists and is not a folder (humanml3d writes a new folder)");
   if (fs::exists(out, ec) && !fs::is_empty(out, ec))
     throw core::InputError(out, "", "exists and is not empty (export writes a new folder)");
   fs::create_directories(out, ec);

@@ -165,6 +165,10 @@ TEST(MetricsCommandsTest, MmdTakesRaggedArraysAndNpzMembers) {
       RunDsag({"metrics", "mmd", "--real", dir.File("a.npz"), "--generated", dir.File("b.npz")});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("members: labels, poses"), std::string::npos) << missing.err;
+  const auto no_npz = RunDsag({"metrics", "mmd", "--real", dir.File("padded.npy"), "--generated",
+                               dir.File("other.npy"), "--key", "poses"});
+  EXPECT_EQ(no_npz.exit_code, 1);
+  EXPECT_NE(no_npz.err.find("neither input is an .npz"), std::string::npos) << no_npz.err;
 
   // Different T without --frames: a clear error; with --frames, resampled.
   formats::WriteNpy(dir.File("short.npy"),
