@@ -8,7 +8,8 @@
 namespace dsag::cli {
 
 int RunExport(int argc, char** argv) {
-  CLI::App app("Write a dataset as NumPy (npz) or HumanML3D joints (humanml3d)", "dsag export");
+  CLI::App app("Write a dataset as NumPy (npz), HumanML3D joints (humanml3d) or BVH (bvh)",
+               "dsag export");
   CommonOptions common;
   std::string in, to, out, split;
   std::vector<std::string> names;
@@ -17,21 +18,23 @@ int RunExport(int argc, char** argv) {
   app.add_option("--in", in, "Dataset (.h5)")->required()->check(CLI::ExistingFile);
   app.add_option("--to", to,
                  "npz (one archive: joints, lengths, labels, names, classes, splits, fps) or "
-                 "humanml3d (one (T,22,3) .npy per actor-sequence + index.csv)")
+                 "humanml3d (one (T,22,3) .npy per actor-sequence + index.csv) or bvh (one "
+                 "BVH per actor-sequence: rest offsets, root, ZXY Euler rotations)")
       ->required()
-      ->check(CLI::IsMember({"npz", "humanml3d"}));
-  app.add_option("--out", out, "npz: the .npz file; humanml3d: a new folder")->required();
+      ->check(CLI::IsMember({"npz", "humanml3d", "bvh"}));
+  app.add_option("--out", out, "npz: the .npz file; humanml3d, bvh: a new folder")->required();
   app.add_option("--split", split, "Only this split part, e.g. xsub:test ('': every sequence)");
   app.add_option("--names", names, "Only these sequences (comma-separated)")->delimiter(',');
   AddJsonFlag(&app, &json);
   return RunCommand(app, argc, argv, [&] {
     Runtime runtime(common);
-    const OutputGuard guard({{out, "--out", /*folder=*/to == "humanml3d"}}, {{in, "--in"}});
+    const OutputGuard guard({{out, "--out", /*folder=*/to != "npz"}}, {{in, "--in"}});
     prep::ExportSelection selection;
     if (!split.empty()) selection.split = formats::ParseSplit(split, "--split");
     selection.names = names;
-    const prep::ExportReport r = to == "npz" ? prep::ExportNpz(in, out, selection)
-                                             : prep::ExportHumanMl3d(in, out, selection);
+    const prep::ExportReport r = to == "npz"         ? prep::ExportNpz(in, out, selection)
+                                 : to == "humanml3d" ? prep::ExportHumanMl3d(in, out, selection)
+                                                     : prep::ExportBvh(in, out, selection);
     PrintSummary(nlohmann::ordered_json{{"in", in},
                                         {"to", to},
                                         {"out", out},

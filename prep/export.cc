@@ -1,11 +1,18 @@
 #include "prep/export.h"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
 #include <filesystem>
 #include <set>
 
 #include "core/error.h"
 #include "core/file_io.h"
+#include "core/rotation.h"
 #include "formats/dataset.h"
 #include "formats/npy.h"
 
@@ -13,6 +20,43 @@ namespace dsag::prep {
 namespace {
 
 namespace fs = std::filesystem;
+
+// A new, empty output folder.
+void MakeEmptyFolder(const std::string& out, const char* what) {
+  std::error_code ec;
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    throw core::InputError(out, "", std::string("exists and is not a folder (") + what +
+                                        " writes a new folder)");
+  if (fs::exists(out, ec) && !fs::is_empty(out, ec))
+    throw core::InputError(out, "", "exists and is not empty (export writes a new folder)");
+  fs::create_directories(out, ec);
+  if (ec) throw core::InputError(out, "", "cannot create the folder: " + ec.message());
+}
+
+// A file name for a sequence's actor: NAME.ext, NAME_actor2.ext, ...
+std::string ActorFile(const std::string& name, size_t actor, const char* ext) {
+  std::string file = name + (actor == 0 ? "" : "_actor" + std::to_string(actor + 1)) + ext;
+  for (char& c : file)
+    if (c == '/' || c == '\\') c = '_';
+  return file;
+}
+
+// Z-X-Y Euler angles (radians) of R = Rz(z) Rx(x) Ry(y), of the two
+// solutions the one nearest `previous` (each angle unwrapped by 2 pi), so
+// curves do not jump between frames.
+Eigen::Vector3d EulerZxyNear(const Eigen::Matrix3d& R, const Eigen::Vector3d& previous) {
+  const double kPi = 3.14159265358979323846;
+  const Eigen::Vector3d a = R.eulerAngles(2, 0, 1);
+  const Eigen::Vector3d b(a[0] + kPi, kPi - a[1], a[2] + kPi);
+  Eigen::Vector3d best;
+  double best_d = 1e300;
+  for (Eigen::Vector3d c : {a, b}) {
+    for (int k = 0; k < 3; ++k) c[k] -= 2 * kPi * std::round((c[k] - previous[k]) / (2 * kPi));
+    const double d = (c - previous).squaredNorm();
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best;
+}
 
 std::string CsvField(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -136,13 +180,7 @@ ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
                            "topology ntu25 has no SMPL body joints: humanml3d needs smplh52, "
                            "smplx55 or smpl24");
   const int J = s.num_joints();
-  std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
-    throw core::InputError(out, "", "exists and is not a folder (humanml3d writes a new folder)");
-  if (fs::exists(out, ec) && !fs::is_empty(out, ec))
-    throw core::InputError(out, "", "exists and is not empty (export writes a new folder)");
-  fs::create_directories(out, ec);
-  if (ec) throw core::InputError(out, "", "cannot create the folder: " + ec.message());
+  MakeEmptyFolder(out, "humanml3d");
   std::string index = "file,name,actor,label,class_name,source_id,frames,fps\n";
   ExportReport report;
   for (int64_t i : picked) {
@@ -152,9 +190,7 @@ ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
       for (int t = 0; t < q.num_frames; ++t)
         std::copy_n(q.actors[p].joints.begin() + static_cast<int64_t>(t) * J * 3, 22 * 3,
                     body.begin() + static_cast<int64_t>(t) * 22 * 3);
-      std::string file = q.name + (p == 0 ? "" : "_actor" + std::to_string(p + 1)) + ".npy";
-      for (char& c : file)
-        if (c == '/' || c == '\\') c = '_';
+      const std::string file = ActorFile(q.name, p, ".npy");
       formats::WriteNpy((fs::path(out) / file).string(),
                         formats::NpyArray::FromFloat({q.num_frames, 22, 3}, body));
       const bool known = q.label >= 0 && q.label < static_cast<int>(reader.class_names().size());
@@ -172,6 +208,88 @@ ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
   core::WriteFileAtomic((fs::path(out) / "index.csv").string(),
                         reinterpret_cast<const uint8_t*>(index.data()), index.size());
   report.files += 1;
+  return report;
+}
+
+ExportReport ExportBvh(const std::string& in, const std::string& out,
+                       const ExportSelection& selection) {
+  const std::vector<int64_t> picked = SelectForExport(in, selection);
+  const formats::DatasetReader reader(in);
+  if (!reader.has_rotations())
+    throw core::InputError(in, "/frames/rotations_6d",
+                           "missing: BVH stores rotations, and this set holds joints only");
+  const core::Skeleton& s = reader.skeleton();
+  const int J = s.num_joints();
+  std::vector<std::vector<int>> children(J);
+  for (int j = 1; j < J; ++j) children[s.parents[j]].push_back(j);
+  MakeEmptyFolder(out, "bvh");
+  ExportReport report;
+  for (int64_t i : picked) {
+    const core::Sequence q = reader.ReadSequence(i);
+    for (size_t p = 0; p < q.actors.size(); ++p) {
+      const core::ActorMotion& a = q.actors[p];
+      if (a.rotations_6d.size() != static_cast<size_t>(q.num_frames) * J * 6 ||
+          a.rest_offsets.size() != static_cast<size_t>(J) * 3 ||
+          a.root.size() != static_cast<size_t>(q.num_frames) * 3)
+        throw core::InputError(in, "/frames/rotations_6d",
+                               "sequence " + q.name + " actor " + std::to_string(p + 1) +
+                                   " has no rotations, rest offsets or root");
+      std::string text = "HIERARCHY\n";
+      char line[256];
+      // Depth-first from the root; `order` is the channel order of MOTION.
+      std::vector<int> order;
+      const auto indent = [](int depth) { return std::string(2 * depth, ' '); };
+      std::function<void(int, int)> write = [&](int j, int depth) {
+        const float* o = a.rest_offsets.data() + 3 * j;
+        order.push_back(j);
+        text += indent(depth) + (j == 0 ? "ROOT " : "JOINT ") + s.names[j] + "\n" + indent(depth) + "{\n";
+        std::snprintf(line, sizeof(line), "%sOFFSET %.6f %.6f %.6f\n", indent(depth + 1).c_str(), o[0], o[1], o[2]);
+        text += line;
+        text += indent(depth + 1) +
+                (j == 0 ? "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+                        : "CHANNELS 3 Zrotation Xrotation Yrotation\n");
+        if (children[j].empty()) {
+          // End Site along the joint's own bone, half its length (2 cm where it has none).
+          Eigen::Vector3d tip(o[0], o[1], o[2]);
+          tip = tip.norm() > 1e-6 ? Eigen::Vector3d(0.5 * tip) : Eigen::Vector3d(0, 0.02, 0);
+          std::snprintf(line, sizeof(line), "%sEnd Site\n%s{\n%sOFFSET %.6f %.6f %.6f\n%s}\n",
+                        indent(depth + 1).c_str(), indent(depth + 1).c_str(), indent(depth + 2).c_str(),
+                        tip.x(), tip.y(), tip.z(), indent(depth + 1).c_str());
+          text += line;
+        }
+        for (int c : children[j]) write(c, depth + 1);
+        text += indent(depth) + "}\n";
+      };
+      write(0, 0);
+      std::snprintf(line, sizeof(line), "MOTION\nFrames: %d\nFrame Time: %.8f\n", q.num_frames,
+                    1.0 / (q.fps > 0 ? q.fps : 30.0));
+      text += line;
+      const double kDeg = 57.29577951308232;
+      std::vector<Eigen::Vector3d> previous(J, Eigen::Vector3d::Zero());
+      for (int t = 0; t < q.num_frames; ++t) {
+        const float* r = a.root.data() + 3 * t;
+        std::snprintf(line, sizeof(line), "%.6f %.6f %.6f", r[0], r[1], r[2]);
+        text += line;
+        for (int j : order) {
+          core::Sixd d;
+          for (int k = 0; k < 6; ++k)
+            d[k] = a.rotations_6d[(static_cast<size_t>(t) * J + j) * 6 + k];
+          const Eigen::Matrix3d R = core::SixdToRotationMatrix(d);
+          previous[j] = EulerZxyNear(R, previous[j]);
+          std::snprintf(line, sizeof(line), " %.6f %.6f %.6f", previous[j][0] * kDeg,
+                        previous[j][1] * kDeg, previous[j][2] * kDeg);
+          text += line;
+        }
+        text += "\n";
+      }
+      const std::string file = (fs::path(out) / ActorFile(q.name, p, ".bvh")).string();
+      core::WriteFileAtomic(file, reinterpret_cast<const uint8_t*>(text.data()), text.size());
+      report.files += 1;
+      report.bytes += static_cast<int64_t>(text.size());
+    }
+    report.sequences += 1;
+    report.frames += q.num_frames;
+  }
   return report;
 }
 

@@ -8,6 +8,11 @@
 //   humanml3d  one (T, 22, 3) float32 .npy per actor-sequence (the 22 SMPL
 //              body joints, HumanML3D's new_joints layout, metres, y up as
 //              stored; no re-canonicalisation) plus index.csv
+//   bvh        one BVH per actor-sequence for Blender / MotionBuilder: the
+//              skeleton's hierarchy with the actor's rest offsets (metres),
+//              the root's position and every joint's local rotation as
+//              Zrotation Xrotation Yrotation (R = Rz Rx Ry, degrees, unwrapped
+//              frame to frame); sets without rotations are refused
 #pragma once
 
 #include <cstdint>
@@ -39,5 +44,8 @@ ExportReport ExportNpz(const std::string& in, const std::string& out,
 // `out` is a folder (created; must be empty or absent).
 ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
                              const ExportSelection& selection);
+// `out` is a folder (created; must be empty or absent).
+ExportReport ExportBvh(const std::string& in, const std::string& out,
+                       const ExportSelection& selection);
 
 }  // namespace dsag::prep

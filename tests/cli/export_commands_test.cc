@@ -1,9 +1,14 @@
 // dsag export as a user runs it, read back by NumPy (Debian's python3-numpy).
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
+
+#include "core/kinematics.h"
+#include "core/rotation.h"
 
 #include "formats/dataset.h"
 #include "formats/npy.h"
@@ -93,6 +98,165 @@ TEST_F(ExportCommandsTest, HumanMl3dWritesTwentyTwoBodyJointsPerActorAndAnIndex)
   // Not into a folder that holds something.
   const auto again = RunDsag({"export", "--in", data_, "--to", "humanml3d", "--out", out, "-q"});
   EXPECT_EQ(again.exit_code, 1);
+}
+
+// A BVH read back the way Blender's importer reads it: the hierarchy's
+// offsets, the root's position channels plus its offset, each joint's
+// rotation composed from its channels in their order (degrees).
+struct Bvh {
+  std::vector<std::string> names;
+  std::vector<int> parents;
+  std::vector<Eigen::Vector3d> offsets;
+  std::vector<std::vector<std::string>> channels;
+  int frames = 0;
+  double frame_time = 0;
+  std::vector<std::vector<double>> motion;
+
+  static Bvh Parse(const std::string& path) {
+    Bvh b;
+    std::ifstream in(path);
+    std::string word;
+    std::vector<int> stack;
+    bool end_site = false;
+    while (in >> word) {
+      if (word == "ROOT" || word == "JOINT") {
+        std::string name;
+        in >> name;
+        b.parents.push_back(stack.empty() ? -1 : stack.back());
+        b.names.push_back(name);
+        b.offsets.emplace_back();
+        b.channels.emplace_back();
+      } else if (word == "End") {
+        in >> word;  // Site
+        end_site = true;
+      } else if (word == "{") {
+        stack.push_back(end_site ? -2 : static_cast<int>(b.names.size()) - 1);
+        end_site = false;
+      } else if (word == "}") {
+        stack.pop_back();
+      } else if (word == "OFFSET") {
+        Eigen::Vector3d o;
+        in >> o.x() >> o.y() >> o.z();
+        if (stack.back() >= 0) b.offsets[stack.back()] = o;
+      } else if (word == "CHANNELS") {
+        int n = 0;
+        in >> n;
+        for (int k = 0; k < n; ++k) {
+          in >> word;
+          b.channels[stack.back()].push_back(word);
+        }
+      } else if (word == "Frames:") {
+        in >> b.frames;
+      } else if (word == "Time:") {
+        in >> b.frame_time;
+        int values = 0;
+        for (const auto& c : b.channels) values += static_cast<int>(c.size());
+        for (int t = 0; t < b.frames; ++t) {
+          b.motion.emplace_back(values);
+          for (double& v : b.motion.back()) in >> v;
+        }
+      }
+    }
+    return b;
+  }
+
+  // Joint positions of frame t, in the order of `names`.
+  std::vector<Eigen::Vector3d> Positions(int t) const {
+    std::vector<Eigen::Vector3d> x(names.size());
+    std::vector<Eigen::Matrix3d> g(names.size());
+    size_t at = 0;
+    for (size_t j = 0; j < names.size(); ++j) {
+      Eigen::Matrix3d local = Eigen::Matrix3d::Identity();
+      Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+      for (const std::string& c : channels[j]) {
+        const double v = motion[t][at++];
+        const double r = v / 57.29577951308232;
+        if (c == "Xposition") translation.x() = v;
+        if (c == "Yposition") translation.y() = v;
+        if (c == "Zposition") translation.z() = v;
+        if (c == "Xrotation") local = local * Eigen::AngleAxisd(r, Eigen::Vector3d::UnitX()).matrix();
+        if (c == "Yrotation") local = local * Eigen::AngleAxisd(r, Eigen::Vector3d::UnitY()).matrix();
+        if (c == "Zrotation") local = local * Eigen::AngleAxisd(r, Eigen::Vector3d::UnitZ()).matrix();
+      }
+      if (parents[j] < 0) {
+        g[j] = local;
+        x[j] = translation + offsets[j];
+      } else {
+        g[j] = g[parents[j]] * local;
+        x[j] = x[parents[j]] + g[parents[j]] * offsets[j];
+      }
+    }
+    return x;
+  }
+};
+
+TEST_F(ExportCommandsTest, BvhParsesBackToTheDatasetsJoints) {
+  const std::string out = dir_.File("bvh");
+  const auto r = RunDsag({"export", "--in", data_, "--to", "bvh", "--out", out, "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (int i : {0, 3, 4}) {
+    const auto& q = dataset_.sequences[i];
+    for (size_t p = 0; p < q.actors.size(); ++p) {
+      const Bvh b = Bvh::Parse(out + "/" + q.name + (p == 0 ? "" : "_actor2") + ".bvh");
+      ASSERT_EQ(b.names.size(), 52u);
+      ASSERT_EQ(b.frames, q.num_frames);
+      EXPECT_NEAR(b.frame_time, 1.0 / 30, 1e-8);
+      double worst = 0;
+      for (int t = 0; t < q.num_frames; ++t) {
+        const auto x = b.Positions(t);
+        for (size_t k = 0; k < x.size(); ++k) {
+          const int j = dataset_.skeleton.Find(b.names[k]);
+          ASSERT_GE(j, 0) << b.names[k];
+          const float* want = q.actors[p].joints.data() + (static_cast<size_t>(t) * 52 + j) * 3;
+          worst = std::max(worst, (x[k] - Eigen::Vector3d(want[0], want[1], want[2])).norm());
+        }
+      }
+      EXPECT_LT(worst, 1e-4) << q.name << " actor " << p + 1;  // 0.1 mm
+    }
+  }
+  // Every joint turning about every axis, near gimbal lock too: the ZXY
+  // angles still give the joints back.
+  core::Dataset wild = dataset_;
+  core::Sequence& q = wild.sequences[0];
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-3.1, 3.1);
+  auto& a = q.actors[0];
+  for (int t = 0; t < q.num_frames; ++t)
+    for (int j = 0; j < 52; ++j) {
+      Eigen::Matrix3d R = (Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(t == 3 ? 1.5707963 : u(rng), Eigen::Vector3d::UnitX()) *
+                           Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitY()))
+                              .matrix();
+      const core::Sixd d = core::RotationMatrixToSixd(R);
+      for (int k = 0; k < 6; ++k) a.rotations_6d[(static_cast<size_t>(t) * 52 + j) * 6 + k] = d[k];
+    }
+  core::ForwardKinematicsSixd(wild.skeleton.parents, q.num_frames, a.rotations_6d.data(),
+                              a.rest_offsets.data(), a.root.data(), a.joints.data());
+  formats::WriteDataset(dir_.File("wild.h5"), wild);
+  ASSERT_EQ(RunDsag({"export", "--in", dir_.File("wild.h5"), "--to", "bvh", "--out", dir_.File("wild"),
+                     "--names", q.name, "-q"})
+                .exit_code,
+            0);
+  const Bvh w = Bvh::Parse(dir_.File("wild") + "/" + q.name + ".bvh");
+  double worst = 0;
+  for (int t = 0; t < q.num_frames; ++t) {
+    const auto x = w.Positions(t);
+    for (size_t k = 0; k < x.size(); ++k) {
+      const float* want = a.joints.data() + (static_cast<size_t>(t) * 52 + wild.skeleton.Find(w.names[k])) * 3;
+      worst = std::max(worst, (x[k] - Eigen::Vector3d(want[0], want[1], want[2])).norm());
+    }
+  }
+  EXPECT_LT(worst, 1e-4);
+
+  // A joints-only set is refused, naming what is missing.
+  core::Dataset joints_only = dataset_;
+  for (auto& q : joints_only.sequences)
+    for (auto& a : q.actors) a.rotations_6d.clear();
+  formats::WriteDataset(dir_.File("joints.h5"), joints_only);
+  const auto refused =
+      RunDsag({"export", "--in", dir_.File("joints.h5"), "--to", "bvh", "--out", dir_.File("b2"), "-q"});
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("rotations"), std::string::npos) << refused.err;
 }
 
 }  // namespace
