@@ -97,7 +97,7 @@ const std::vector<Command>& Commands() {
       {"refine", Companion::kCore, DSAG_CORE(RunRefine),
        "re-refine a dataset (temporal smoothness, single-axis fingers)"},
       {"export", Companion::kCore, DSAG_CORE(RunExport),
-       "a dataset as NumPy npz, HumanML3D joints or BVH"},
+       "a dataset as NumPy npz, HumanML3D joints, BVH or a pyskl pickle"},
       {"classifier", Companion::kTorch, DSAG_TORCH(RunClassifier),
        "describe | train | eval | features | import | export: the skeleton classifier"},
       {"train", Companion::kTorch, DSAG_TORCH(RunTrain),

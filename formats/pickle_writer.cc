@@ -48,6 +48,8 @@ constexpr uint8_t kBinUnicode8 = 0x8d;
 constexpr uint8_t kStackGlobal = 0x93;
 constexpr uint8_t kMemoize = 0x94;
 constexpr uint8_t kFrame = 0x95;
+constexpr uint8_t kShortBinBytes = 'C';
+constexpr uint8_t kBinBytes = 'B';
 
 // pickle.py's _BATCHSIZE and _Framer constants.
 constexpr size_t kBatchSize = 1000;
@@ -256,7 +258,10 @@ class Pickler {
         SaveDict(v);
         return;
       case PickleValue::Kind::kArray:
-        SaveArray(v.array());
+        if (options_.plain_pickle)
+          SavePlainArray(v.array());
+        else
+          SaveArray(v.array());
         return;
     }
   }
@@ -538,6 +543,53 @@ class Pickler {
     WriteFile(a.data.data(), a.data.size());
   }
 
+  // bytes: SHORT_BINBYTES / BINBYTES (protocol 3), memoized as pickle.py does.
+  void SaveBytes(const uint8_t* p, size_t n) {
+    if (n < 256) {
+      Write(kShortBinBytes);
+      Write(static_cast<uint8_t>(n));
+    } else {
+      if (n > 0xffffffffu) throw std::logic_error("pickle writer: bytes over 4 GiB need protocol 4");
+      Write(kBinBytes);
+      for (int i = 0; i < 4; ++i) Write(static_cast<uint8_t>(static_cast<uint64_t>(n) >> (8 * i)));
+    }
+    Write(p, n);
+    Memoize();
+  }
+
+  // ndarray.__reduce__: _reconstruct(ndarray, (0,), b'b'), then BUILD with
+  // (1, shape, dtype, is_fortran, data).
+  void SavePlainArray(const NpyArray& a) {
+    const size_t itemsize = ExpectedItemsize(a);
+    if (itemsize == 0 || itemsize != a.itemsize)
+      throw std::logic_error("pickle writer: array itemsize does not match its dtype");
+    if (static_cast<uint64_t>(a.size()) * a.itemsize != a.data.size())
+      throw std::logic_error("pickle writer: array data size does not match its shape");
+    const bool fortran = a.fortran_order && !AlsoCContiguous(a);
+    SaveGlobal("numpy.core.multiarray", "_reconstruct");
+    SaveGlobal("numpy", "ndarray");
+    SaveInt(0);
+    Write(kTuple1);
+    Memoize();
+    const uint8_t b = 'b';
+    SaveBytes(&b, 1);
+    Write(kTuple3);
+    Memoize();
+    Write(kReduce);
+    Memoize();
+    Write(kMark);
+    SaveInt(1);
+    std::vector<PickleValue> dims;
+    for (int64_t d : a.shape) dims.push_back(PickleValue::Int(d));
+    SaveTuple(dims, [this](const PickleValue& e) { SaveInt(e.int_value()); });
+    SaveDtype(a);
+    Write(fortran ? kNewTrue : kNewFalse);
+    SaveBytes(a.data.data(), a.data.size());
+    Write(kTuple);
+    Memoize();
+    Write(kBuild);
+  }
+
   JoblibWriteOptions options_;
   std::vector<uint8_t> file_;
   std::vector<uint8_t> frame_;
@@ -632,6 +684,8 @@ std::string JoblibWriteOptions::Check() const {
     return "protocol must be 3 or 4, got " + std::to_string(protocol);
   if (compression != JoblibCompression::kNone && (compression_level < 1 || compression_level > 9))
     return "compression_level must be in [1, 9], got " + std::to_string(compression_level);
+  if (plain_pickle && (protocol != 3 || align_arrays || compression != JoblibCompression::kNone))
+    return "plain_pickle writes protocol 3, unaligned, uncompressed";
   return "";
 }
 
@@ -646,6 +700,13 @@ JoblibWriteOptions JoblibWriteOptions::Joblib12() {
   JoblibWriteOptions o;
   o.protocol = 4;
   o.align_arrays = true;
+  return o;
+}
+
+JoblibWriteOptions JoblibWriteOptions::PlainPickle() {
+  JoblibWriteOptions o;
+  o.protocol = 3;
+  o.plain_pickle = true;
   return o;
 }
 

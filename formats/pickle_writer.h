@@ -106,6 +106,12 @@ struct JoblibWriteOptions {
   // compress=0, compress=("zlib", level) or compress=("gzip", level).
   JoblibCompression compression = JoblibCompression::kNone;
   int compression_level = 3;  // 1..9; 3 is joblib's level for compress=True.
+  // A plain pickle, as pickle.dump writes it (what pyskl and mmaction2 read
+  // with pickle.load / mmcv.load): arrays reduced as NumPy reduces them,
+  // numpy.core.multiarray._reconstruct(ndarray, (0,), b'b') then BUILD with
+  // (1, shape, dtype, is_fortran, the bytes), no joblib wrapper. Protocol 3
+  // only (frames would split the bytes), uncompressed.
+  bool plain_pickle = false;
 
   // Empty when valid, else the reason.
   std::string Check() const;
@@ -114,6 +120,8 @@ struct JoblibWriteOptions {
   static JoblibWriteOptions Joblib014();
   // What joblib >= 1.2 writes on Python >= 3.8.
   static JoblibWriteOptions Joblib12();
+  // pickle.dump(obj, f, protocol=3) of NumPy arrays (see plain_pickle).
+  static JoblibWriteOptions PlainPickle();
 };
 
 // The whole file. Throws std::invalid_argument for invalid options and

@@ -15,6 +15,7 @@
 #include "core/rotation.h"
 #include "formats/dataset.h"
 #include "formats/npy.h"
+#include "formats/pickle_writer.h"
 
 namespace dsag::prep {
 namespace {
@@ -290,6 +291,99 @@ ExportReport ExportBvh(const std::string& in, const std::string& out,
     report.sequences += 1;
     report.frames += q.num_frames;
   }
+  return report;
+}
+
+std::vector<int> NtuFromSmpl(const core::Skeleton& skeleton, const std::string& source) {
+  if (skeleton.topology == core::Topology::kNtu25)
+    throw core::InputError(source, "/skeleton", "is ntu25 already: leave --joints out");
+  // NTU (Kinect v2) joint -> SMPL-family joints by preference (the first the
+  // topology has): the nearest anatomical match, not a fitted regressor.
+  const std::vector<std::vector<const char*>> choice = {
+      {"pelvis"}, {"spine2"}, {"neck"}, {"head"},
+      {"left_shoulder"}, {"left_elbow"}, {"left_wrist"}, {"left_middle1", "left_hand", "left_wrist"},
+      {"right_shoulder"}, {"right_elbow"}, {"right_wrist"},
+      {"right_middle1", "right_hand", "right_wrist"},
+      {"left_hip"}, {"left_knee"}, {"left_ankle"}, {"left_foot"},
+      {"right_hip"}, {"right_knee"}, {"right_ankle"}, {"right_foot"},
+      {"spine3"},
+      {"left_middle3", "left_hand", "left_wrist"}, {"left_thumb3", "left_hand", "left_wrist"},
+      {"right_middle3", "right_hand", "right_wrist"}, {"right_thumb3", "right_hand", "right_wrist"}};
+  std::vector<int> out;
+  for (const auto& names : choice) {
+    int j = -1;
+    for (const char* n : names)
+      if ((j = skeleton.Find(n)) >= 0) break;
+    if (j < 0)
+      throw core::InputError(source, "/skeleton",
+                             std::string("topology ") + skeleton.Id() + " has no joint '" + names[0] +
+                                 "' for ntu25");
+    out.push_back(j);
+  }
+  return out;
+}
+
+ExportReport ExportPyskl(const std::string& in, const std::string& out,
+                         const ExportSelection& selection, const std::string& joints) {
+  const std::vector<int64_t> picked = SelectForExport(in, selection);
+  const formats::DatasetReader reader(in);
+  const core::Skeleton& s = reader.skeleton();
+  const int J = s.num_joints();
+  std::vector<int> pick;
+  if (joints == "ntu25") {
+    pick = NtuFromSmpl(s, in);
+  } else if (joints.empty()) {
+    for (int j = 0; j < J; ++j) pick.push_back(j);
+  } else {
+    throw core::UsageError("--joints: expected ntu25 or nothing, found '" + joints + "'");
+  }
+  const int V = static_cast<int>(pick.size());
+  // pyskl's split names: xsub_train / xsub_val and so on.
+  const auto split_key = [](const std::string& split) {
+    const std::string name = split == "cross_subject" ? "xsub"
+                             : split == "cross_setup" ? "xset"
+                             : split == "cross_view"  ? "xview"
+                                                      : split;
+    return name;
+  };
+  std::map<std::string, formats::PickleValue> parts;
+  formats::PickleValue annotations = formats::PickleValue::List();
+  ExportReport report;
+  for (int64_t i : picked) {
+    const core::Sequence q = reader.ReadSequence(i);
+    const int M = static_cast<int>(q.actors.size());
+    std::vector<float> k(static_cast<size_t>(M) * q.num_frames * V * 3, 0.0f);
+    for (int m = 0; m < M; ++m)
+      for (int t = 0; t < q.num_frames; ++t)
+        for (int v = 0; v < V; ++v)
+          for (int c = 0; c < 3; ++c)
+            k[((static_cast<size_t>(m) * q.num_frames + t) * V + v) * 3 + c] =
+                q.actors[m].joints[(static_cast<size_t>(t) * J + pick[v]) * 3 + c];
+    formats::PickleValue a = formats::PickleValue::Dict();
+    a.Set(formats::PickleValue::String("frame_dir"), formats::PickleValue::String(q.name));
+    a.Set(formats::PickleValue::String("label"), formats::PickleValue::Int(q.label));
+    a.Set(formats::PickleValue::String("keypoint"),
+          formats::PickleValue::Array(formats::NpyArray::FromFloat({M, q.num_frames, V, 3}, k)));
+    a.Set(formats::PickleValue::String("total_frames"), formats::PickleValue::Int(q.num_frames));
+    annotations.Append(std::move(a));
+    for (const auto& [split, part] : q.splits) {
+      if (part != 0 && part != 1) continue;
+      const std::string key = split_key(split) + (part == 0 ? "_train" : "_val");
+      auto it = parts.find(key);
+      if (it == parts.end()) it = parts.emplace(key, formats::PickleValue::List()).first;
+      it->second.Append(formats::PickleValue::String(q.name));
+    }
+    report.sequences += 1;
+    report.frames += q.num_frames;
+  }
+  formats::PickleValue split = formats::PickleValue::Dict();
+  for (auto& [key, names] : parts) split.Set(formats::PickleValue::String(key), std::move(names));
+  formats::PickleValue root = formats::PickleValue::Dict();
+  root.Set(formats::PickleValue::String("split"), std::move(split));
+  root.Set(formats::PickleValue::String("annotations"), std::move(annotations));
+  formats::WriteJoblib(out, root, formats::JoblibWriteOptions::PlainPickle());
+  report.files = 1;
+  report.bytes = static_cast<int64_t>(fs::file_size(out));
   return report;
 }
 

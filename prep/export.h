@@ -13,12 +13,19 @@
 //              the root's position and every joint's local rotation as
 //              Zrotation Xrotation Yrotation (R = Rz Rx Ry, degrees, unwrapped
 //              frame to frame); sets without rotations are refused
+//   pyskl      the annotation pickle pyskl / mmaction2 skeleton pipelines read
+//              (pickle.load): {"split": {"xsub_train": [...], "xsub_val": ...},
+//              "annotations": [{"frame_dir", "label", "keypoint" (M, T, V, 3)
+//              float32, "total_frames"}]}, V the dataset's joints or, with
+//              --joints ntu25, NTU's 25 Kinect joints picked from the SMPL
+//              joints (approximate: NtuFromSmplNames)
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "core/skeleton.h"
 #include "formats/split.h"
 
 namespace dsag::prep {
@@ -44,6 +51,15 @@ ExportReport ExportNpz(const std::string& in, const std::string& out,
 // `out` is a folder (created; must be empty or absent).
 ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
                              const ExportSelection& selection);
+// The SMPL-family joint standing in for each of ntu25's joints, by name
+// (docs/FORMAT.md, "Export"), for `skeleton`; InputError for ntu25 itself or a
+// topology lacking them.
+std::vector<int> NtuFromSmpl(const core::Skeleton& skeleton, const std::string& source);
+
+// `joints`: "" (the dataset's) or "ntu25".
+ExportReport ExportPyskl(const std::string& in, const std::string& out,
+                         const ExportSelection& selection, const std::string& joints);
+
 // `out` is a folder (created; must be empty or absent).
 ExportReport ExportBvh(const std::string& in, const std::string& out,
                        const ExportSelection& selection);

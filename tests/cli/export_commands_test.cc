@@ -100,6 +100,32 @@ TEST_F(ExportCommandsTest, HumanMl3dWritesTwentyTwoBodyJointsPerActorAndAnIndex)
   EXPECT_EQ(again.exit_code, 1);
 }
 
+// pyskl's annotation pickle, loaded by Python's own pickle (a plain pickle:
+// no joblib wrapper), with the field types mmaction2's pipelines expect.
+TEST_F(ExportCommandsTest, PysklPickleLoadsWithPythonsPickle) {
+  const std::string out = dir_.File("ntu.pkl");
+  const auto r = RunDsag({"export", "--in", data_, "--to", "pyskl", "--out", out, "--joints", "ntu25", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto& q = dataset_.sequences[4];  // two actors
+  const int head = dataset_.skeleton.Find("head");
+  const float* h = q.actors[1].joints.data() + (5 * 52 + head) * 3;
+  std::string py;
+  const int rc = RunShell(
+      "'" DSAG_PYTHON "' -c \"import pickle, numpy as np; d = pickle.load(open('" + out +
+          "', 'rb')); s = d['split']; a = d['annotations']; "
+          "assert sorted(s) == ['xsub_train', 'xsub_val'] and len(s['xsub_train']) == 3; "
+          "assert len(a) == 6 and all(type(x['label']) is int and type(x['total_frames']) is int "
+          "and x['keypoint'].dtype == np.float32 for x in a); k = a[4]['keypoint']; "
+          "assert k.shape == (2, " + std::to_string(q.num_frames) + ", 25, 3) and a[4]['frame_dir'] == '" +
+          q.name + "'; print([round(float(v), 6) for v in k[1, 5, 3]])\"",
+      &py);
+  ASSERT_EQ(rc, 0) << py;
+  // NTU's head (joint 3) is SMPL's head.
+  double got[3];
+  ASSERT_EQ(std::sscanf(py.c_str(), "[%lf, %lf, %lf]", &got[0], &got[1], &got[2]), 3) << py;
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[c], h[c], 1e-6);
+}
+
 // A BVH read back the way Blender's importer reads it: the hierarchy's
 // offsets, the root's position channels plus its offset, each joint's
 // rotation composed from its channels in their order (degrees).
