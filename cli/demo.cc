@@ -108,6 +108,31 @@ nlohmann::ordered_json HalfVsHalfMmd(const core::Dataset& truth, int64_t frames)
   return out;
 }
 
+// Frames [offset, offset + n) of `q` (clipped to it): the truth cut to the
+// span prep kept of the same video (its filter_start_frame), so the two
+// sheets show the same moments.
+core::Sequence CropLike(const core::Sequence& q, const core::Sequence& kept) {
+  const auto it = kept.columns.find("filter_start_frame");
+  const int64_t offset = it == kept.columns.end() ? 0 : static_cast<int64_t>(it->second);
+  const int64_t n = std::min<int64_t>(kept.num_frames, q.num_frames - offset);
+  if (offset <= 0 || n <= 0 || (offset == 0 && n == q.num_frames)) return q;
+  core::Sequence out = q;
+  out.num_frames = static_cast<int>(n);
+  const auto cut = [&](auto& v, size_t per_frame) {
+    if (v.size() != static_cast<size_t>(q.num_frames) * per_frame) return;
+    v.assign(v.begin() + offset * per_frame, v.begin() + (offset + n) * per_frame);
+  };
+  for (core::ActorMotion& a : out.actors) {
+    const size_t J3 = q.num_frames > 0 ? a.joints.size() / q.num_frames : 0;
+    cut(a.joints, J3);
+    const size_t R6 = q.num_frames > 0 ? a.rotations_6d.size() / q.num_frames : 0;
+    cut(a.rotations_6d, R6);
+    cut(a.root, 3);
+    cut(a.valid, 1);
+  }
+  return out;
+}
+
 // The pictures of the data path: for the first few classes, a contact sheet
 // of the truth's first sequence above prep's output of the same sequence
 // (what shows the refinement working; the truth alone where prep rejected
@@ -132,11 +157,13 @@ std::vector<std::string> RenderExamples(const formats::DatasetReader& reader,
       if (video < 0 && meta.actors.size() > 1 && p >= 0) video = i;
       if ((pass == 0) != (p >= 0) || meta.label >= classes || done[meta.label]) continue;
       done[meta.label] = true;
-      const core::Sequence q = reader.ReadSequence(i);
+      const std::optional<core::Sequence> kept =
+          p >= 0 ? std::optional<core::Sequence>(prepped.ReadSequence(p)) : std::nullopt;
+      const core::Sequence q = kept ? CropLike(reader.ReadSequence(i), *kept) : reader.ReadSequence(i);
       render::SequenceRenderer r(reader.skeleton(), q, {}, title(reader, q, "truth"));
       cv::Mat sheet = r.ContactSheet(8, 4);
-      if (p >= 0) {
-        const core::Sequence pq = prepped.ReadSequence(p);
+      if (kept) {
+        const core::Sequence& pq = *kept;
         render::SequenceRenderer pr(prepped.skeleton(), pq, {}, title(prepped, pq, "prep"));
         cv::Mat below = pr.ContactSheet(8, 4);
         if (below.cols == sheet.cols) cv::vconcat(sheet, below, sheet);
@@ -144,13 +171,14 @@ std::vector<std::string> RenderExamples(const formats::DatasetReader& reader,
       written.push_back((dir / (q.name + ".png")).string());
       render::WriteImage(written.back(), sheet);
     }
-  const core::Sequence q = reader.ReadSequence(video < 0 ? 0 : video);
+  const core::Sequence whole = reader.ReadSequence(video < 0 ? 0 : video);
+  std::optional<core::Sequence> pq;  // outlives the renderer, which holds a reference
+  if (const int64_t p = prepped.IndexOf(whole.name); p >= 0) pq = prepped.ReadSequence(p);
+  const core::Sequence q = pq ? CropLike(whole, *pq) : whole;
   render::SequenceRenderer r(reader.skeleton(), q, {}, title(reader, q, "truth"));
   std::vector<const render::SequenceRenderer*> parts = {&r};
-  std::optional<core::Sequence> pq;  // outlives the renderer, which holds a reference
   std::optional<render::SequenceRenderer> pr;
-  if (const int64_t p = prepped.IndexOf(q.name); p >= 0) {
-    pq = prepped.ReadSequence(p);
+  if (pq) {
     pr.emplace(prepped.skeleton(), *pq, render::RenderOptions{}, title(prepped, *pq, "prep"));
     parts.push_back(&*pr);
   }
