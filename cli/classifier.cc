@@ -241,10 +241,11 @@ struct EvalCli {
 MotionSet OpenEvalSet(const EvalCli& c, const ClassifierInfo& info) {
   if (formats::DetectMotionFile(c.data) == formats::MotionFileKind::kDataset)
     return MotionSet::Open({c.data, SplitOrAll(c.split, formats::SplitPart::kTest), c.labels,
-                            c.lengths, "--data"});
+                            c.lengths, "--data", /*key=*/"", /*labels_optional=*/false});
   if (c.split_given)
     throw core::UsageError("--split: " + c.data + " is NumPy, which has no splits");
-  MotionSet set = MotionSet::Open({c.data, {}, c.labels, c.lengths, "--data"});
+  MotionSet set = MotionSet::Open(
+      {c.data, {}, c.labels, c.lengths, "--data", /*key=*/"", /*labels_optional=*/false});
   set.AdoptClassTable(info.class_names, info.class_source_ids, "the classifier " + c.model);
   return set;
 }
