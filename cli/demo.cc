@@ -115,7 +115,7 @@ core::Sequence CropLike(const core::Sequence& q, const core::Sequence& kept) {
   const auto it = kept.columns.find("filter_start_frame");
   const int64_t offset = it == kept.columns.end() ? 0 : static_cast<int64_t>(it->second);
   const int64_t n = std::min<int64_t>(kept.num_frames, q.num_frames - offset);
-  if (offset <= 0 || n <= 0 || (offset == 0 && n == q.num_frames)) return q;
+  if (offset <= 0 || n <= 0) return q;
   core::Sequence out = q;
   out.num_frames = static_cast<int>(n);
   const auto cut = [&](auto& v, size_t per_frame) {

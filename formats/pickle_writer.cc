@@ -475,14 +475,19 @@ class Pickler {
     Write(kBuild);
   }
 
-  // NumpyPickler.save for an ndarray: the wrapper object, then (after a
-  // forced frame commit in protocol 4) the optional padding and the bytes.
-  void SaveArray(const NpyArray& a) {
+  // An array whose bytes match its dtype and shape (std::logic_error otherwise).
+  static void CheckArray(const NpyArray& a) {
     const size_t itemsize = ExpectedItemsize(a);
     if (itemsize == 0 || itemsize != a.itemsize)
       throw std::logic_error("pickle writer: array itemsize does not match its dtype");
     if (static_cast<uint64_t>(a.size()) * a.itemsize != a.data.size())
       throw std::logic_error("pickle writer: array data size does not match its shape");
+  }
+
+  // NumpyPickler.save for an ndarray: the wrapper object, then (after a
+  // forced frame commit in protocol 4) the optional padding and the bytes.
+  void SaveArray(const NpyArray& a) {
+    CheckArray(a);
     for (int64_t d : a.shape)
       if (d < 0) throw std::logic_error("pickle writer: negative array dimension");
     const bool fortran = a.fortran_order && !AlsoCContiguous(a);
@@ -560,11 +565,7 @@ class Pickler {
   // ndarray.__reduce__: _reconstruct(ndarray, (0,), b'b'), then BUILD with
   // (1, shape, dtype, is_fortran, data).
   void SavePlainArray(const NpyArray& a) {
-    const size_t itemsize = ExpectedItemsize(a);
-    if (itemsize == 0 || itemsize != a.itemsize)
-      throw std::logic_error("pickle writer: array itemsize does not match its dtype");
-    if (static_cast<uint64_t>(a.size()) * a.itemsize != a.data.size())
-      throw std::logic_error("pickle writer: array data size does not match its shape");
+    CheckArray(a);
     const bool fortran = a.fortran_order && !AlsoCContiguous(a);
     SaveGlobal("numpy.core.multiarray", "_reconstruct");
     SaveGlobal("numpy", "ndarray");

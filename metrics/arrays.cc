@@ -194,6 +194,16 @@ void RefuseDataset(const std::vector<uint8_t>& bytes, const std::string& path) {
     throw core::InputError(path, "", std::string("is an HDF5 dataset, not features; ") + kFeaturesHint);
 }
 
+// Features (N, D); an array of rank 3 or more is refused as joints, with the
+// commands that make features of them.
+FeatureArray FeaturesNotJoints(const formats::NpyArray& a, const std::string& source) {
+  if (a.shape.size() >= 3)
+    throw core::InputError(source, "features",
+                           fmt::format("shape {} looks like joints, not (N, D) features; {}",
+                                       ShapeText(a.shape), kFeaturesHint));
+  return FeaturesFromNpy(a, source);
+}
+
 // The features member of an .npz: `key`, else "features", else the only member.
 FeatureArray FeaturesFromNpz(const formats::NpzArchive& archive, const std::string& path,
                              const std::string& key) {
@@ -206,12 +216,7 @@ FeatureArray FeaturesFromNpz(const formats::NpzArchive& archive, const std::stri
                            "missing: expected (N, D) features under this name (--key names "
                            "another member; members: " + members + ")");
   }
-  const formats::NpyArray& a = archive.at(k);
-  if (a.shape.size() >= 3)
-    throw core::InputError(path + ":" + k, "features",
-                           fmt::format("shape {} looks like joints, not (N, D) features; {}",
-                                       ShapeText(a.shape), kFeaturesHint));
-  return FeaturesFromNpy(a, path + ":" + k);
+  return FeaturesNotJoints(archive.at(k), path + ":" + k);
 }
 
 FeatureArray FeaturesFromBytes(const std::vector<uint8_t>& bytes, const std::string& path,
@@ -219,12 +224,7 @@ FeatureArray FeaturesFromBytes(const std::vector<uint8_t>& bytes, const std::str
   RefuseDataset(bytes, path);
   if (IsZip(bytes)) return FeaturesFromNpz(formats::ParseNpz(bytes.data(), bytes.size(), path), path, key);
   if (!key.empty()) throw core::InputError(path, "", "is an .npy: --key names a member of an .npz");
-  const formats::NpyArray a = formats::ParseNpy(bytes.data(), bytes.size(), path);
-  if (a.shape.size() >= 3)
-    throw core::InputError(path, "features",
-                           fmt::format("shape {} looks like joints, not (N, D) features; {}",
-                                       ShapeText(a.shape), kFeaturesHint));
-  return FeaturesFromNpy(a, path);
+  return FeaturesNotJoints(formats::ParseNpy(bytes.data(), bytes.size(), path), path);
 }
 
 }  // namespace

@@ -15,10 +15,6 @@ namespace dsag::metrics {
 
 namespace {
 
-bool IsPlainNpy(const std::string& path) {
-  return formats::DetectMotionFile(path) == formats::MotionFileKind::kNpy;
-}
-
 MotionArray ToMotionArray(const ScoreSide& side) {
   MotionArray m;
   m.source = side.name;
@@ -51,7 +47,11 @@ MmdRun MmdFromFiles(const MmdFiles& files, const MmdOptions& options) {
   run.inputs.real = files.real;
   run.inputs.generated = files.generated;
   run.inputs.actor = files.actor;
-  const bool plain = IsPlainNpy(files.real) && IsPlainNpy(files.generated) &&
+  // Each input's kind, read once from its first bytes.
+  const formats::MotionFileKind real_kind = formats::DetectMotionFile(files.real);
+  const formats::MotionFileKind gen_kind = formats::DetectMotionFile(files.generated);
+  const bool plain = real_kind == formats::MotionFileKind::kNpy &&
+                     gen_kind == formats::MotionFileKind::kNpy &&
                      files.real_lengths.empty() && files.generated_lengths.empty() &&
                      files.real_split.empty() && files.generated_split.empty() &&
                      files.key.empty() && files.key_generated.empty() && files.length.empty() && files.frames == 0 &&
@@ -87,21 +87,16 @@ MmdRun MmdFromFiles(const MmdFiles& files, const MmdOptions& options) {
   gen_spec.labels = files.generated_labels;
   gen_spec.lengths = files.generated_lengths;
   gen_spec.role = "--generated";
-  for (formats::MotionSpec* s : {&real_spec, &gen_spec}) {
-    s->labels_optional = true;
-    const std::string& key =
-        s == &gen_spec && !files.key_generated.empty() ? files.key_generated : files.key;
-    if (formats::DetectMotionFile(s->path) == formats::MotionFileKind::kNpz) s->key = key;
-  }
-  {
-    const bool real_npz = formats::DetectMotionFile(files.real) == formats::MotionFileKind::kNpz;
-    const bool gen_npz = formats::DetectMotionFile(files.generated) == formats::MotionFileKind::kNpz;
-    if (!files.key_generated.empty() && !gen_npz)
-      throw core::UsageError("--key-generated: " + files.generated +
-                             " is not an .npz (the option names a member of one)");
-    if (!files.key.empty() && !real_npz && !gen_npz)
-      throw core::UsageError("--key: neither input is an .npz (the option names a member of one)");
-  }
+  const bool real_npz = real_kind == formats::MotionFileKind::kNpz;
+  const bool gen_npz = gen_kind == formats::MotionFileKind::kNpz;
+  real_spec.labels_optional = gen_spec.labels_optional = true;
+  if (real_npz) real_spec.key = files.key;
+  if (gen_npz) gen_spec.key = files.key_generated.empty() ? files.key : files.key_generated;
+  if (!files.key_generated.empty() && !gen_npz)
+    throw core::UsageError("--key-generated: " + files.generated +
+                           " is not an .npz (the option names a member of one)");
+  if (!files.key.empty() && !real_npz && !gen_npz)
+    throw core::UsageError("--key: neither input is an .npz (the option names a member of one)");
   if (!files.real_split.empty()) real_spec.split = formats::ParseSplit(files.real_split, "--split");
   if (!files.generated_split.empty())
     gen_spec.split = formats::ParseSplit(files.generated_split, "--split-generated");

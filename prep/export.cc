@@ -68,8 +68,9 @@ std::string CsvField(const std::string& s) {
 
 }  // namespace
 
-std::vector<int64_t> SelectForExport(const std::string& path, const ExportSelection& selection) {
-  const formats::DatasetReader reader(path);
+std::vector<int64_t> SelectForExport(const formats::DatasetReader& reader,
+                                     const ExportSelection& selection) {
+  const std::string& path = reader.path();
   const auto& meta = reader.metadata();
   std::vector<int64_t> picked;
   if (selection.split.name.empty()) {
@@ -98,8 +99,8 @@ std::vector<int64_t> SelectForExport(const std::string& path, const ExportSelect
 
 ExportReport ExportNpz(const std::string& in, const std::string& out,
                        const ExportSelection& selection) {
-  const std::vector<int64_t> picked = SelectForExport(in, selection);
   const formats::DatasetReader reader(in);
+  const std::vector<int64_t> picked = SelectForExport(reader, selection);
   const auto& meta = reader.metadata();
   const int64_t N = static_cast<int64_t>(picked.size());
   const int64_t J = reader.skeleton().num_joints();
@@ -172,8 +173,8 @@ ExportReport ExportNpz(const std::string& in, const std::string& out,
 
 ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
                              const ExportSelection& selection) {
-  const std::vector<int64_t> picked = SelectForExport(in, selection);
   const formats::DatasetReader reader(in);
+  const std::vector<int64_t> picked = SelectForExport(reader, selection);
   const core::Skeleton& s = reader.skeleton();
   // The 22 SMPL body joints lead every SMPL-family topology, in SMPL's order.
   if (s.topology == core::Topology::kNtu25)
@@ -214,8 +215,8 @@ ExportReport ExportHumanMl3d(const std::string& in, const std::string& out,
 
 ExportReport ExportBvh(const std::string& in, const std::string& out,
                        const ExportSelection& selection) {
-  const std::vector<int64_t> picked = SelectForExport(in, selection);
   const formats::DatasetReader reader(in);
+  const std::vector<int64_t> picked = SelectForExport(reader, selection);
   if (!reader.has_rotations())
     throw core::InputError(in, "/frames/rotations_6d",
                            "missing: BVH stores rotations, and this set holds joints only");
@@ -325,8 +326,8 @@ std::vector<int> NtuFromSmpl(const core::Skeleton& skeleton, const std::string& 
 
 ExportReport ExportPyskl(const std::string& in, const std::string& out,
                          const ExportSelection& selection, const std::string& joints) {
-  const std::vector<int64_t> picked = SelectForExport(in, selection);
   const formats::DatasetReader reader(in);
+  const std::vector<int64_t> picked = SelectForExport(reader, selection);
   const core::Skeleton& s = reader.skeleton();
   const int J = s.num_joints();
   std::vector<int> pick;

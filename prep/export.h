@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/skeleton.h"
+#include "formats/dataset.h"
 #include "formats/split.h"
 
 namespace dsag::prep {
@@ -42,9 +43,10 @@ struct ExportReport {
   int64_t bytes = 0;
 };
 
-// The indices `selection` picks in `path`'s dataset, in file order.
+// The indices `selection` picks in `reader`'s dataset, in file order.
 // InputError naming the file for a name it lacks or an empty selection.
-std::vector<int64_t> SelectForExport(const std::string& path, const ExportSelection& selection);
+std::vector<int64_t> SelectForExport(const formats::DatasetReader& reader,
+                                     const ExportSelection& selection);
 
 ExportReport ExportNpz(const std::string& in, const std::string& out,
                        const ExportSelection& selection);
