@@ -11,7 +11,7 @@ target_compile_definitions(dsag PRIVATE DSAG_CLI_ROLE=front)
 target_link_libraries(dsag PRIVATE dsag_compile_options)
 
 # dsag-core: no libtorch, no OpenCV.
-add_executable(dsag-core main.cc inspect.cc topology.cc validate.cc synth.cc refine.cc metrics.cc metrics_score.cc prep.cc compare.cc export.cc)
+add_executable(dsag-core main.cc inspect.cc topology.cc validate.cc synth.cc refine.cc metrics.cc metrics_score.cc prep.cc compare.cc export.cc import.cc)
 target_compile_definitions(dsag-core PRIVATE DSAG_CLI_ROLE=core)
 target_link_libraries(dsag-core PRIVATE
   dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_metrics)

@@ -21,5 +21,6 @@ int RunTrain(int argc, char** argv);
 int RunGenerate(int argc, char** argv);
 int RunExportModel(int argc, char** argv);
 int RunExport(int argc, char** argv);
+int RunImport(int argc, char** argv);
 
 }  // namespace dsag::cli

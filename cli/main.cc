@@ -90,6 +90,8 @@ const std::vector<Command>& Commands() {
        "synthetic NTU-style corpus in ExPose/VIBE layouts + truth"},
       {"prep", Companion::kCore, DSAG_CORE(RunPrep),
        "ExPose/VIBE outputs -> tracked, filtered, refined dataset"},
+      {"import", Companion::kCore, DSAG_CORE(RunImport),
+       "NTU Kinect .skeleton, AMASS, HumanAct12 files -> dataset"},
       {"merge", Companion::kCore, DSAG_CORE(RunMerge),
        "join prep --shard outputs into one dataset"},
       {"compare", Companion::kCore, DSAG_CORE(RunCompare),

@@ -53,4 +53,16 @@ UpAxisGuess DetectUpAxis(const Skeleton& skeleton, const Sequence& sequence) {
   return guess;
 }
 
+bool RotationToYUp(const std::string& axis, double* R) {
+  // Rows of the turn about x for each up axis: R * up = +y.
+  static const double kY[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  static const double kMinusY[9] = {1, 0, 0, 0, -1, 0, 0, 0, -1};  // 180 degrees
+  static const double kZ[9] = {1, 0, 0, 0, 0, 1, 0, -1, 0};        // -90 degrees
+  static const double kMinusZ[9] = {1, 0, 0, 0, 0, -1, 0, 1, 0};   // +90 degrees
+  const double* r = axis == "y" ? kY : axis == "-y" ? kMinusY : axis == "z" ? kZ : axis == "-z" ? kMinusZ : nullptr;
+  if (r == nullptr) return false;
+  std::copy(r, r + 9, R);
+  return true;
+}
+
 }  // namespace dsag::core

@@ -27,4 +27,9 @@ struct UpAxisGuess {
 // 0.2 m: e.g. a lying pose).
 UpAxisGuess DetectUpAxis(const Skeleton& skeleton, const Sequence& sequence);
 
+// The rotation (row-major 3x3, into R) that turns data whose up axis is
+// `axis` ("y", "-y", "z" or "-z") to +y up by a turn about x (z up: x stays,
+// y becomes -z, the AMASS convention to SMPL's). false for another axis.
+bool RotationToYUp(const std::string& axis, double* R);
+
 }  // namespace dsag::core

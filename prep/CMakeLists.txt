@@ -27,6 +27,11 @@ dsag_library(prep
     pipeline.cc
     compare.cc
     export.cc
+    ntu_skeleton.cc
+    import.cc
+    import_ntu.cc
+    import_amass.cc
+    import_humanact12.cc
     ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)

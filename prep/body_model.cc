@@ -164,10 +164,10 @@ BodyModel LoadBodyModel(const std::string& npz_path) {
   return m;
 }
 
-std::vector<double> RestOffsetsFromBetas(const BodyModel& model, const double* betas,
-                                         int num_betas) {
+std::vector<double> RestJointsFromBetas(const BodyModel& model, const double* betas,
+                                        int num_betas) {
   if (num_betas < 0 || (num_betas > 0 && betas == nullptr))
-    throw core::UsageError("RestOffsetsFromBetas: need num_betas >= 0 values");
+    throw core::UsageError("RestJointsFromBetas: need num_betas >= 0 values");
   const int V = model.num_vertices, S = model.num_shapes, K = model.num_joints;
   // A model not made by LoadBodyModel must still be consistent before indexing.
   if ((K != 55 && K != 52 && K != 24) || V < 1 || S < 1 ||
@@ -175,7 +175,7 @@ std::vector<double> RestOffsetsFromBetas(const BodyModel& model, const double* b
       model.shapedirs.size() != static_cast<size_t>(V) * 3 * S ||
       model.j_regressor.size() != static_cast<size_t>(K) * V) {
     throw core::UsageError(
-        "RestOffsetsFromBetas: inconsistent BodyModel sizes (use LoadBodyModel)");
+        "RestJointsFromBetas: inconsistent BodyModel sizes (use LoadBodyModel)");
   }
   const int n = std::min(num_betas, S);
   for (int i = n; i < num_betas; ++i) {
@@ -200,6 +200,13 @@ std::vector<double> RestOffsetsFromBetas(const BodyModel& model, const double* b
       for (int c = 0; c < 3; ++c) joints[3 * j + c] += w[i] * v[3 * i + c];
   }
 
+  return joints;
+}
+
+std::vector<double> RestOffsetsFromBetas(const BodyModel& model, const double* betas,
+                                         int num_betas) {
+  const std::vector<double> joints = RestJointsFromBetas(model, betas, num_betas);
+  const int K = model.num_joints;
   const core::Skeleton smplh = core::MakeSkeleton(core::Topology::kSmplh52);
   std::vector<double> pos(52 * 3, 0.0);  // smplh52 rest joint positions.
   const int body = K == 24 ? 22 : 52;

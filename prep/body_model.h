@@ -41,4 +41,9 @@ BodyModel LoadBodyModel(const std::string& npz_path);
 std::vector<double> RestOffsetsFromBetas(const BodyModel& model, const double* betas,
                                          int num_betas);
 
+// The model's K rest joint positions (K*3, the model's own frame and
+// order) of the subject with `betas`: J_regressor (v_template + shapedirs
+// betas). Same checks as RestOffsetsFromBetas.
+std::vector<double> RestJointsFromBetas(const BodyModel& model, const double* betas, int num_betas);
+
 }  // namespace dsag::prep

@@ -1,0 +1,144 @@
+// dsag import: whole-sequence datasets in their own files -> one dataset
+// (prep/import.h does the work).
+#include <cstdio>
+#include <sstream>
+
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/output_guard.h"
+#include "core/error.h"
+#include "core/logging.h"
+#include "core/version.h"
+#include "formats/config.h"
+#include "prep/default_config.h"
+#include "prep/import.h"
+#include "prep/pipeline.h"
+
+namespace dsag::cli {
+namespace {
+
+// The effective options as YAML, for the output's provenance.
+std::string OptionsYaml(const prep::ImportOptions& o) {
+  std::ostringstream y;
+  y << "import:\n"
+    << "  source: " << o.source << "\n"
+    << "  fps: " << o.fps << "\n"
+    << "  source_fps: " << o.source_fps << "\n"
+    << "  up: \"" << o.up << "\"\n"
+    << "  topology: " << o.topology << "\n"
+    << "  body_model: \"" << o.body_model << "\"\n"
+    << "  manifest: \"" << o.manifest << "\"\n"
+    << "  min_frames: " << o.min_frames << "\n"
+    << "  min_body_frames: " << o.bodies.min_body_frames << "\n";
+  return y.str();
+}
+
+}  // namespace
+
+int RunImport(int argc, char** argv) {
+  CLI::App app(
+      "Read a whole-sequence dataset in the files its own tools ship (NTU RGB+D Kinect "
+      ".skeleton files, AMASS .npz, ACTOR's HumanAct12 pickle) into one dataset file",
+      "dsag import");
+  CommonOptions common;
+  prep::ImportOptions options;
+  std::string out, config;
+  bool json = false;
+  AddCommonOptions(&app, &common);
+  AddJsonFlag(&app, &json);
+  app.add_option("--source", options.source,
+                 "ntu-kinect (a folder of .skeleton files, or one) | amass (a folder of .npz, "
+                 "searched recursively, or one) | humanact12 (humanact12poses.pkl)")
+      ->required()
+      ->check(CLI::IsMember(prep::ImportSources()));
+  app.add_option("--in", options.in, "The input file or folder")->required()->check(CLI::ExistingPath);
+  app.add_option("--out", out, "Output dataset (.h5), written atomically")->required();
+  app.add_option("--fps", options.fps,
+                 "Resample to this frame rate (0, the default: keep the source's; AMASS is "
+                 "often 120)")
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--source-fps", options.source_fps,
+                 "humanact12: the rate of the shipped frames (default 20)")
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--up", options.up,
+                 "The input's up axis, turned to y: auto (detect: head above feet) | y | -y | z "
+                 "| -z (default: amass z, humanact12 auto, ntu-kinect y)")
+      ->check(CLI::IsMember({"auto", "y", "-y", "z", "-z"}));
+  app.add_option("--body-model", options.body_model,
+                 "amass: SMPL+H / SMPL-X .npz for rest offsets from each file's betas (default: "
+                 "the built-in template)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--manifest", options.manifest,
+                 "amass: CSV with folder (the .npz path under --in), name, class_name and/or "
+                 "source_id, split_<name> (default: one class 'unlabelled')")
+      ->check(CLI::ExistingFile);
+  app.add_option("--topology", options.topology,
+                 "amass: smplh52 (SMPL-X files drop jaw and eyes) | smplx55 (SMPL-X files only)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"smplh52", "smplx55"}));
+  app.add_option("--min-frames", options.min_frames,
+                 "Reject sequences shorter than this (after resampling)")
+      ->capture_default_str()
+      ->check(WholeAtLeast(1));
+  app.add_option("--min-body-frames", options.bodies.min_body_frames,
+                 "ntu-kinect: bodies tracked in fewer frames are noise")
+      ->capture_default_str()
+      ->check(WholeAtLeast(0));
+  app.add_option("--config", config,
+                 "ntu-kinect: YAML whose `classes` is the class table (default: the built-in "
+                 "NTU-120 table of configs/ntu_xpose.yaml)")
+      ->check(CLI::ExistingFile);
+  return RunCommand(app, argc, argv, [&] {
+    Runtime runtime(common);
+    const OutputGuard guard({{out, "--out"}}, {{options.in, "--in"},
+                                              {options.body_model, "--body-model"},
+                                              {options.manifest, "--manifest"},
+                                              {config, "--config"}});
+    if (!config.empty() && options.source != "ntu-kinect")
+      throw core::UsageError("import: --config (a class table) is for --source ntu-kinect");
+    if (options.source == "ntu-kinect") {
+      prep::PrepOptions prep_options;
+      formats::ConfigBinder binder;
+      prep_options.Bind(&binder);
+      binder.LoadString(prep::DefaultPrepConfig(), "built-in configs/ntu_xpose.yaml");
+      if (!config.empty()) binder.LoadFile(config);
+      prep_options.Finalize(config.empty() ? "built-in configs/ntu_xpose.yaml" : config);
+      options.ntu_classes = prep_options.classes;
+    }
+    const std::string problem = options.Check();
+    if (!problem.empty()) throw core::UsageError("import options: " + problem);
+
+    core::ProgressBarOptions bar_options;
+    bar_options.label = "import";
+    bar_options.extra_name = "rejects";
+    core::ProgressBar bar(bar_options);
+    const prep::ImportReport report = prep::RunImport(
+        options, out,
+        core::MakeProvenance(options.source, CommandLine(argc, argv, {}), OptionsYaml(options)),
+        &bar);
+    bar.Finish();
+    nlohmann::ordered_json reasons = nlohmann::ordered_json::object();
+    for (const auto& [reason, count] : report.rejects_by_reason) reasons[reason] = count;
+    PrintSummary(nlohmann::ordered_json{{"in", options.in},
+                                        {"out", out},
+                                        {"source", options.source},
+                                        {"inputs", report.inputs},
+                                        {"sequences", report.sequences},
+                                        {"frames", report.frames},
+                                        {"classes", report.classes},
+                                        {"skeleton", report.skeleton},
+                                        {"rest_offsets", report.rest},
+                                        {"up", report.up},
+                                        {"rejects", report.rejects},
+                                        {"rejects_by_reason", reasons},
+                                        {"internal_errors", report.internal_errors},
+                                        {"seconds", report.time_s}},
+                 json,
+                 "dsag import: " + options.in + " -> " + out + " (" + options.source + ", " +
+                     std::to_string(report.sequences) + " sequences, " +
+                     std::to_string(report.rejects) + " rejects)");
+    return report.internal_errors > 0 ? kExitInternal : kExitOk;
+  });
+}
+
+}  // namespace dsag::cli

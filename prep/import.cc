@@ -1,0 +1,332 @@
+#include "prep/import.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "core/error.h"
+#include "core/kinematics.h"
+#include "core/resample.h"
+#include "core/rotation.h"
+#include "core/text.h"
+#include "formats/dataset.h"
+
+namespace dsag::prep {
+namespace {
+
+namespace fs = std::filesystem;
+using core::InputError;
+using core::UsageError;
+
+ImportedItem ReadGuarded(const ImportSource& source, int64_t i) {
+  try {
+    return source.Read(i);
+  } catch (const InputError& e) {
+    ImportedItem item;
+    item.rejects.push_back({core::EscapeInvalidUtf8(source.item_name(i)), "unreadable", e.what()});
+    return item;
+  } catch (const core::EnvironmentError&) {
+    throw;  // A full disk or an I/O error is the machine's, not the item's.
+  } catch (const std::exception& e) {
+    ImportedItem item;
+    item.rejects.push_back(
+        {core::EscapeInvalidUtf8(source.item_name(i)), "internal_error", e.what()});
+    return item;
+  }
+}
+
+// Where sequence k of the output comes from.
+struct Origin {
+  int64_t item = 0;
+  size_t index = 0;  // Within the item's sequences.
+};
+
+}  // namespace
+
+const std::vector<std::string>& ImportSources() {
+  static const std::vector<std::string> kSources = {"ntu-kinect", "amass", "humanact12"};
+  return kSources;
+}
+
+std::string ImportOptions::Check() const {
+  const auto& sources = ImportSources();
+  if (std::find(sources.begin(), sources.end(), source) == sources.end())
+    return "source must be ntu-kinect, amass or humanact12, got '" + source + "'";
+  if (!(fps >= 0) || fps > 1000) return "fps must be 0 (the source's) or in (0, 1000]";
+  if (!(source_fps >= 0) || source_fps > 1000) return "source_fps must be 0 or in (0, 1000]";
+  if (source_fps > 0 && source != "humanact12")
+    return "--source-fps is for --source humanact12 (the other sources carry their rate)";
+  if (topology != "smplh52" && topology != "smplx55")
+    return "topology must be smplh52 or smplx55, got '" + topology + "'";
+  if (topology == "smplx55" && source != "amass") return "topology smplx55 is for --source amass";
+  if (!body_model.empty() && source != "amass") return "a body model is for --source amass";
+  if (!manifest.empty() && source != "amass") return "a manifest is for --source amass";
+  if (min_frames < 1) return "min_frames must be at least 1";
+  if (!(up.empty() || up == "auto" || up == "y" || up == "-y" || up == "z" || up == "-z"))
+    return "up must be auto, y, -y, z or -z, got '" + up + "'";
+  if (source == "ntu-kinect" && !(up.empty() || up == "y"))
+    return "--up is fixed for --source ntu-kinect (Kinect camera space is y up)";
+  return "";
+}
+
+bool NeedsResampling(double from_fps, double fps) {
+  return fps > 0 && std::abs(from_fps - fps) >= 1e-9 * fps;
+}
+
+int ResampledFrames(int num_frames, double from_fps, double fps) {
+  if (!NeedsResampling(from_fps, fps)) return num_frames;
+  return static_cast<int>(
+      std::max<int64_t>(1, std::llround(static_cast<double>(num_frames) * fps / from_fps)));
+}
+
+void ResampleImported(const core::Skeleton& skeleton, bool has_rotations, double fps,
+                      core::Sequence* sequence) {
+  if (!NeedsResampling(sequence->fps, fps)) return;
+  const int64_t t_out = ResampledFrames(sequence->num_frames, sequence->fps, fps);
+  core::ResampleOptions options;  // slerp rotations, linear positions
+  *sequence = core::ResampleSequence(*sequence, skeleton.num_joints(), t_out, options);
+  sequence->fps = fps;  // exact, not the scaled value's rounding
+  if (has_rotations)
+    for (core::ActorMotion& a : sequence->actors) ComputeJoints(skeleton, sequence->num_frames, &a);
+}
+
+std::vector<float> AxisAngleToSixd(const std::vector<double>& poses, int num_frames, int row,
+                                   const std::vector<int>& map, const double* root_turn,
+                                   const std::string& source, const std::string& field) {
+  const size_t J = map.size();
+  std::vector<float> out(static_cast<size_t>(num_frames) * J * 6);
+  for (int t = 0; t < num_frames; ++t) {
+    for (size_t j = 0; j < J; ++j) {
+      const double* aa = &poses[static_cast<size_t>(t) * row + 3 * static_cast<size_t>(map[j])];
+      if (!std::isfinite(aa[0]) || !std::isfinite(aa[1]) || !std::isfinite(aa[2]))
+        throw InputError(source, field,
+                         "frame " + std::to_string(t) + " joint " + std::to_string(map[j]) +
+                             ": a non-finite axis-angle value");
+      double R[9], d[6];
+      core::AngleAxisToRotationMatrix(aa, R);
+      if (j == 0 && root_turn != nullptr) {
+        double turned[9];
+        core::MultiplyRotations(root_turn, R, turned);
+        std::copy(turned, turned + 9, R);
+      }
+      core::RotationMatrixToSixd(R, d);
+      for (int k = 0; k < 6; ++k) out[(static_cast<size_t>(t) * J + j) * 6 + k] = static_cast<float>(d[k]);
+    }
+  }
+  return out;
+}
+
+void ComputeJoints(const core::Skeleton& skeleton, int num_frames, core::ActorMotion* actor) {
+  const int J = skeleton.num_joints();
+  actor->joints.assign(static_cast<size_t>(num_frames) * J * 3, 0.0f);
+  core::ForwardKinematicsSixd(skeleton.parents, num_frames, actor->rotations_6d.data(),
+                              actor->rest_offsets.data(), actor->root.data(),
+                              actor->joints.data());
+}
+
+std::vector<float> RestOffsetsOfPositions(const core::Skeleton& skeleton, int num_frames,
+                                          const std::vector<float>& joints) {
+  const int J = skeleton.num_joints();
+  std::vector<float> offsets(static_cast<size_t>(J) * 3, 0.0f);
+  std::vector<double> lengths;
+  for (int j = 0; j < J; ++j) {
+    const int p = skeleton.parents[j];
+    if (p < 0) continue;
+    double mean[3] = {0, 0, 0};
+    lengths.clear();
+    for (int t = 0; t < num_frames; ++t) {
+      const float* x = &joints[(static_cast<size_t>(t) * J) * 3];
+      double d[3], n = 0;
+      for (int c = 0; c < 3; ++c) {
+        d[c] = x[3 * j + c] - x[3 * p + c];
+        n += d[c] * d[c];
+      }
+      n = std::sqrt(n);
+      lengths.push_back(n);
+      if (n > 0)
+        for (int c = 0; c < 3; ++c) mean[c] += d[c] / n;
+    }
+    if (lengths.empty()) continue;
+    std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+    const double median = lengths[lengths.size() / 2];
+    const double norm = std::sqrt(mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]);
+    if (norm <= 0) continue;
+    for (int c = 0; c < 3; ++c)
+      offsets[3 * j + c] = static_cast<float>(median * mean[c] / norm);
+  }
+  return offsets;
+}
+
+std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std::string& suffix) {
+  std::error_code ec;
+  if (!fs::is_directory(root, ec))
+    throw UsageError("import: --in '" + root + "' is not a folder");
+  std::vector<std::string> files;
+  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
+  if (ec) throw InputError(root, "", "cannot list the folder: " + ec.message());
+  for (; it != end; it.increment(ec)) {
+    if (ec) throw InputError(root, "", "cannot list the folder: " + ec.message());
+    const std::string name = it->path().filename().string();
+    if (name.size() < suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+      continue;
+    if (!it->is_regular_file(ec)) continue;
+    files.push_back(fs::relative(it->path(), root).generic_string());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
+                       core::Provenance provenance, core::ProgressBar* progress) {
+  const auto start = std::chrono::steady_clock::now();
+  ImportOptions options = options_in;
+  const std::string problem = options.Check();
+  if (!problem.empty()) throw UsageError("import options: " + problem);
+  std::unique_ptr<ImportSource> source = options.source == "ntu-kinect" ? MakeNtuKinectSource(options)
+                                         : options.source == "amass"    ? MakeAmassSource(options)
+                                                                        : MakeHumanAct12Source(options);
+  const int64_t n = source->num_items();
+  if (progress) progress->SetTotal(n);
+
+  // Pass 1: every item, in parallel, keeping metadata and rejects only.
+  std::vector<std::vector<core::Sequence>> metadata(static_cast<size_t>(n));
+  std::vector<std::vector<core::Reject>> rejects(static_cast<size_t>(n));
+  tbb::parallel_for(int64_t{0}, n, [&](int64_t i) {
+    ImportedItem item = ReadGuarded(*source, i);
+    for (core::Sequence& s : item.sequences) {
+      s.num_frames = ResampledFrames(s.num_frames, s.fps, options.fps);
+      if (NeedsResampling(s.fps, options.fps)) s.fps = options.fps;
+      for (core::ActorMotion& a : s.actors) {
+        a.rotations_6d.clear();
+        a.root.clear();
+        a.joints.clear();
+        a.valid.clear();
+      }
+    }
+    metadata[static_cast<size_t>(i)] = std::move(item.sequences);
+    rejects[static_cast<size_t>(i)] = std::move(item.rejects);
+    if (progress) {
+      progress->Increment();
+      if (!rejects[static_cast<size_t>(i)].empty())
+        progress->IncrementExtra(static_cast<int64_t>(rejects[static_cast<size_t>(i)].size()));
+    }
+  });
+
+  core::Dataset meta;
+  meta.skeleton = source->skeleton();
+  std::vector<Origin> origins;
+  std::set<std::string> names;
+  for (int64_t i = 0; i < n; ++i) {
+    auto& item = metadata[static_cast<size_t>(i)];
+    for (size_t k = 0; k < item.size(); ++k) {
+      core::Sequence& s = item[k];
+      if (s.num_frames < options.min_frames) {
+        meta.rejects.push_back({s.name, "too_short",
+                                std::to_string(s.num_frames) + " frames (at least " +
+                                    std::to_string(options.min_frames) + " wanted)"});
+        continue;
+      }
+      if (!names.insert(s.name).second) {
+        meta.rejects.push_back({s.name, "duplicate_name",
+                                "another input gives a sequence of this name (from " +
+                                    source->item_name(i) + ")"});
+        continue;
+      }
+      origins.push_back({i, k});
+      meta.sequences.push_back(std::move(s));
+    }
+    for (core::Reject& r : rejects[static_cast<size_t>(i)]) meta.rejects.push_back(std::move(r));
+  }
+  metadata.clear();
+  for (core::Reject& r : source->listing_rejects()) meta.rejects.push_back(std::move(r));
+
+  // The class table: all of the source's, or the ones present (table order).
+  const std::vector<ActionClass>& table = source->classes();
+  std::vector<int> new_label(table.size(), -1);
+  std::vector<bool> present(table.size(), false);
+  for (const core::Sequence& s : meta.sequences) {
+    if (s.label < 0 || static_cast<size_t>(s.label) >= table.size())
+      throw std::logic_error("import: a source gave label " + std::to_string(s.label));
+    present[static_cast<size_t>(s.label)] = true;
+  }
+  for (size_t c = 0; c < table.size(); ++c) {
+    if (!source->keep_all_classes() && !present[c]) continue;
+    new_label[c] = static_cast<int>(meta.class_names.size());
+    meta.class_names.push_back(table[c].name);
+    meta.class_source_ids.push_back(table[c].source_id);
+  }
+  for (core::Sequence& s : meta.sequences) s.label = new_label[static_cast<size_t>(s.label)];
+
+  // Name order, as every dsag writer.
+  std::vector<size_t> order(meta.sequences.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return meta.sequences[a].name < meta.sequences[b].name;
+  });
+  {
+    std::vector<core::Sequence> sorted;
+    std::vector<Origin> sorted_origins;
+    for (size_t k : order) {
+      sorted.push_back(std::move(meta.sequences[k]));
+      sorted_origins.push_back(origins[k]);
+    }
+    meta.sequences = std::move(sorted);
+    origins = std::move(sorted_origins);
+  }
+  std::stable_sort(meta.rejects.begin(), meta.rejects.end(),
+                   [](const core::Reject& a, const core::Reject& b) { return a.name < b.name; });
+
+  ImportReport report;
+  report.inputs = n;
+  report.sequences = static_cast<int64_t>(meta.sequences.size());
+  report.frames = meta.TotalFrames();
+  report.rejects = static_cast<int64_t>(meta.rejects.size());
+  for (const core::Reject& r : meta.rejects) {
+    ++report.rejects_by_reason[r.reason];
+    report.internal_errors += r.reason == "internal_error";
+  }
+  report.classes = static_cast<int64_t>(meta.class_names.size());
+  report.skeleton = meta.skeleton.Id();
+  report.rest = source->rest_description();
+  report.up = source->up_axis();
+  provenance.source = options.source;
+  meta.provenance = provenance;
+
+  // Pass 2: the frames, a block of sequences at a time, read in parallel.
+  const int64_t block = 64;
+  std::vector<core::Sequence> current;
+  int64_t current_start = -1;
+  formats::WriteDatasetStreaming(
+      out, meta, source->has_rotations(), [&](int64_t k) -> const core::Sequence& {
+        if (current_start < 0 || k < current_start ||
+            k >= current_start + static_cast<int64_t>(current.size())) {
+          current_start = k;
+          const int64_t count = std::min<int64_t>(block, static_cast<int64_t>(origins.size()) - k);
+          current.assign(static_cast<size_t>(count), core::Sequence());
+          tbb::parallel_for(int64_t{0}, count, [&](int64_t b) {
+            const Origin& o = origins[static_cast<size_t>(k + b)];
+            ImportedItem item = source->Read(o.item);  // it read once already: it reads again
+            if (o.index >= item.sequences.size())
+              throw std::logic_error("import: " + source->item_name(o.item) +
+                                     " gave fewer sequences on its second reading");
+            core::Sequence s = std::move(item.sequences[o.index]);
+            ResampleImported(source->skeleton(), source->has_rotations(), options.fps, &s);
+            s.label = meta.sequences[static_cast<size_t>(k + b)].label;
+            current[static_cast<size_t>(b)] = std::move(s);
+          });
+        }
+        const core::Sequence& s = current[static_cast<size_t>(k - current_start)];
+        if (s.name != meta.sequences[static_cast<size_t>(k)].name ||
+            s.num_frames != meta.sequences[static_cast<size_t>(k)].num_frames)
+          throw std::logic_error("import: " + s.name + " differs on its second reading");
+        return s;
+      });
+  report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+}  // namespace dsag::prep
