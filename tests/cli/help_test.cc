@@ -109,7 +109,7 @@ TEST(HelpTest, ShownDefaultsAreTheOptionStructsDefaults) {
 TEST(HelpTest, EveryNumericOptionShowsADefaultOrSaysWhatNoneMeans) {
   const std::vector<std::vector<std::string>> commands = {
       {"synth"}, {"prep"}, {"merge"}, {"refine"}, {"compare"}, {"inspect"}, {"validate"},
-      {"topology"}, {"render"}, {"export"}, {"metrics", "mmd"}, {"metrics", "fid"},
+      {"topology"}, {"render"}, {"export"}, {"import"}, {"metrics", "mmd"}, {"metrics", "fid"},
       {"metrics", "diversity"}, {"metrics", "score"}, {"metrics", "table"}, {"demo"},
       {"classifier", "describe"}, {"classifier", "train"}, {"classifier", "eval"},
       {"classifier", "features"}, {"train"}, {"generate"}};

@@ -55,6 +55,9 @@ TEST(JsonOutputTest, EveryCommandPrintsOneJsonDocumentWithJson) {
   EXPECT_TRUE(JsonOf({"inspect", f("ds.h5")}).contains("classes"));
   EXPECT_EQ(JsonOf({"export", "--in", f("ds.h5"), "--to", "npz", "--out", f("ds.npz"), "-q"})["sequences"],
             prep["sequences"]);
+  EXPECT_EQ(JsonOf({"import", "--source", "ntu-kinect", "--in", FixturePath("import/ntu"), "--out",
+                    f("ntu.h5"), "-q"})["sequences"],
+            2);
   EXPECT_EQ(JsonOf({"validate", f("ds.h5"), f("refined.h5")})["ok"], true);
   EXPECT_EQ(JsonOf({"topology", "smplh52"})["joints"].size(), 52u);
   EXPECT_TRUE(JsonOf({"compare", "--reference", f("corpus/truth.h5"), "--candidate", f("ds.h5")})
