@@ -404,7 +404,7 @@ int RunClassifier(int argc, char** argv) {
   DescribeOptions describe;
   CLI::App* d = app.add_subcommand("describe", "Shape, parameter count and cost of an architecture");
   d->add_option("--arch", describe.arch, "ctrgcn | ctrgcn-lite")->capture_default_str();
-  d->add_option("--topology", describe.topology, "smplh52 | smplx55 | smpl24 | ntu25")->capture_default_str();
+  d->add_option("--topology", describe.topology, "smplh52 | smplx55 | smpl24 | ntu25 | h36m32")->capture_default_str();
   d->add_option("--num-classes", describe.num_classes, "Output classes")->capture_default_str();
   d->add_flag("--json", describe.json, "Print one JSON object");
   AddCommonOptions(d, &common);

@@ -38,7 +38,8 @@ std::string OptionsYaml(const prep::ImportOptions& o) {
 int RunImport(int argc, char** argv) {
   CLI::App app(
       "Read a whole-sequence dataset in the files its own tools ship (NTU RGB+D Kinect "
-      ".skeleton files, AMASS .npz, ACTOR's HumanAct12 pickle) into one dataset file",
+      ".skeleton files, AMASS .npz, ACTOR's HumanAct12 pickle, VideoPose3D's Human3.6M npz) "
+      "into one dataset file",
       "dsag import");
   CommonOptions common;
   prep::ImportOptions options;
@@ -48,7 +49,8 @@ int RunImport(int argc, char** argv) {
   AddJsonFlag(&app, &json);
   app.add_option("--source", options.source,
                  "ntu-kinect (a folder of .skeleton files, or one) | amass (a folder of .npz, "
-                 "searched recursively, or one) | humanact12 (humanact12poses.pkl)")
+                 "searched recursively, or one) | humanact12 (humanact12poses.pkl) | h36m "
+                 "(VideoPose3D's data_3d_h36m.npz)")
       ->required()
       ->check(CLI::IsMember(prep::ImportSources()));
   app.add_option("--in", options.in, "The input file or folder")->required()->check(CLI::ExistingPath);
@@ -62,7 +64,7 @@ int RunImport(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--up", options.up,
                  "The input's up axis, turned to y: auto (detect: head above feet) | y | -y | z "
-                 "| -z (default: amass z, humanact12 auto, ntu-kinect y)")
+                 "| -z (default: amass z, humanact12 and h36m auto, ntu-kinect y)")
       ->check(CLI::IsMember({"auto", "y", "-y", "z", "-z"}));
   app.add_option("--body-model", options.body_model,
                  "amass: SMPL+H / SMPL-X .npz for rest offsets from each file's betas (default: "

@@ -143,7 +143,7 @@ int RunRender(int argc, char** argv) {
   app.add_option("--lengths", lengths, "NumPy input: frame counts (N,) .npy")->check(CLI::ExistingFile);
   app.add_option("--key", key, "NumPy .npz: the joints member ('': joints, or its only member)");
   app.add_option("--topology", topology,
-                 "NumPy input: smplh52, smplx55, smpl24 or ntu25 ('': from J)");
+                 "NumPy input: smplh52, smplx55, smpl24, ntu25 or h36m32 ('': from J)");
   app.add_option("--index", index, "Sequence index");
   app.add_option("--name", name, "Sequence name (overrides --index)");
   app.add_option("--out", out,

@@ -13,7 +13,8 @@ namespace dsag::cli {
 namespace {
 
 constexpr core::Topology kTopologies[] = {core::Topology::kSmplh52, core::Topology::kSmplx55,
-                                          core::Topology::kSmpl24, core::Topology::kNtu25};
+                                          core::Topology::kSmpl24, core::Topology::kNtu25,
+                                          core::Topology::kH36m32};
 
 std::string Part(const core::Skeleton& s, int j) {
   if (std::find(s.hand_joints.begin(), s.hand_joints.end(), j) != s.hand_joints.end())
@@ -68,13 +69,13 @@ std::string Text(const core::Skeleton& s) {
 }  // namespace
 
 int RunTopology(int argc, char** argv) {
-  CLI::App app("Joint names, parents and parts of a skeleton topology (all four without NAME)",
+  CLI::App app("Joint names, parents and parts of a skeleton topology (all of them without NAME)",
                "dsag topology");
   CommonOptions common;
   std::string name;
   bool json = false, markdown = false;
   AddCommonOptions(&app, &common);
-  app.add_option("NAME", name, "smplh52 | smplx55 | smpl24 | ntu25 (default: all)");
+  app.add_option("NAME", name, "smplh52 | smplx55 | smpl24 | ntu25 | h36m32 (default: all)");
   app.add_flag("--json", json, "Print one JSON object");
   app.add_flag("--markdown", markdown, "Markdown tables (docs/TOPOLOGY.md)");
   return RunCommand(app, argc, argv, [&] {

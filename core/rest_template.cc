@@ -137,10 +137,9 @@ std::vector<double> RestJointPositions(const Skeleton& skeleton, double height_m
   if (!(height_m >= 0.3 && height_m <= 3.0))
     throw UsageError("rest template: height must be in [0.3, 3] m, found " +
                      std::to_string(height_m));
-  if (skeleton.topology == Topology::kNtu25)
-    throw UsageError(
-        "rest template: no built-in template for ntu25 (Kinect joints are not SMPL joints); "
-        "use smplh52, smplx55 or smpl24");
+  if (skeleton.topology == Topology::kNtu25 || skeleton.topology == Topology::kH36m32)
+    throw UsageError("rest template: no built-in template for " + skeleton.Id() +
+                     " (its joints are not SMPL joints); use smplh52, smplx55 or smpl24");
   static const std::map<std::string, Point> kTemplate = TemplateInHeights();
   std::vector<double> out(3 * skeleton.num_joints());
   for (int j = 0; j < skeleton.num_joints(); ++j) {

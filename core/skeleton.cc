@@ -67,6 +67,8 @@ std::string_view TopologyName(Topology topology) {
       return "smpl24";
     case Topology::kNtu25:
       return "ntu25";
+    case Topology::kH36m32:
+      return "h36m32";
   }
   return "unknown";
 }
@@ -134,6 +136,27 @@ Skeleton MakeSkeleton(Topology topology, Compat compat) {
       s.right_wrist = 10;
       break;
     }
+    case Topology::kH36m32: {
+      // Human3.6M's 32 mocap joints in VideoPose3D's order (its h36m_skeleton
+      // parents); names after the SMPL joint each stands for ("ankle" is
+      // H3.6M's Foot, "foot" its ToeBase; *_site are end sites).
+      s.names = {"pelvis",        "right_hip",      "right_knee",      "right_ankle",
+                 "right_foot",    "right_toe_site", "left_hip",        "left_knee",
+                 "left_ankle",    "left_foot",      "left_toe_site",   "spine",
+                 "thorax",        "neck",           "head",            "head_site",
+                 "left_collar",   "left_shoulder",  "left_elbow",      "left_wrist",
+                 "left_thumb",    "left_thumb_site", "left_hand",      "left_hand_site",
+                 "right_collar",  "right_shoulder", "right_elbow",     "right_wrist",
+                 "right_thumb",   "right_thumb_site", "right_hand",    "right_hand_site"};
+      s.parents = {-1, 0,  1,  2,  3,  4,  0,  6,  7,  8,  9,  0,  11, 12, 13, 14,
+                   12, 16, 17, 18, 19, 20, 19, 22, 12, 24, 25, 26, 27, 28, 27, 30};
+      s.body_joints = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+                       16, 17, 18, 19, 24, 25, 26, 27};
+      s.hand_joints = {20, 21, 22, 23, 28, 29, 30, 31};
+      s.left_wrist = 19;
+      s.right_wrist = 27;
+      break;
+    }
   }
   return s;
 }
@@ -144,8 +167,9 @@ Skeleton SkeletonFromId(std::string_view id) {
   if (id == "smplx55") return MakeSkeleton(Topology::kSmplx55);
   if (id == "smpl24") return MakeSkeleton(Topology::kSmpl24);
   if (id == "ntu25") return MakeSkeleton(Topology::kNtu25);
+  if (id == "h36m32") return MakeSkeleton(Topology::kH36m32);
   throw UsageError("unknown skeleton topology '" + std::string(id) +
-                   "' (expected smplh52, smplh52+dsag-release, smplx55, smpl24 or ntu25)");
+                   "' (expected smplh52, smplh52+dsag-release, smplx55, smpl24, ntu25 or h36m32)");
 }
 
 std::string CheckSkeleton(const Skeleton& s) {

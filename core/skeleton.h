@@ -7,7 +7,7 @@
 
 namespace dsag::core {
 
-enum class Topology { kSmplh52, kSmplx55, kSmpl24, kNtu25 };
+enum class Topology { kSmplh52, kSmplx55, kSmpl24, kNtu25, kH36m32 };
 
 // Where the parent table comes from. kDsagRelease reproduces the two wrong
 // finger parents of the DSAG release (parents[23] = 20, parents[38] = 21) and
@@ -34,7 +34,8 @@ struct Skeleton {
 
 Skeleton MakeSkeleton(Topology topology, Compat compat = Compat::kStandard);
 
-// Parses "smplh52", "smplx55", "smpl24", "ntu25" and "smplh52+dsag-release".
+// Parses "smplh52", "smplx55", "smpl24", "ntu25", "h36m32" and
+// "smplh52+dsag-release".
 // Throws UsageError for anything else.
 Skeleton SkeletonFromId(std::string_view id);
 

@@ -52,6 +52,8 @@ std::string TopologyForJointCount(int joints) {
       return "smpl24";
     case 25:
       return "ntu25";
+    case 32:
+      return "h36m32";
     default:
       return "";
   }

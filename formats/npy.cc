@@ -1006,6 +1006,32 @@ NpyArray ParseNpzMember(const uint8_t* bytes, size_t size, const std::string& so
                                      : ParseNpy(view.data, view.size, member_source);
 }
 
+std::vector<uint8_t> ExtractNpzMember(const uint8_t* bytes, size_t size, const std::string& source,
+                                      const std::string& key, std::string* member_source) {
+  const ZipReader zip(bytes, size, source);
+  const ZipEntry* entry = zip.Find(key + ".npy");
+  if (entry == nullptr) entry = zip.Find(key);
+  if (entry == nullptr || IsDirectoryEntry(*entry)) {
+    std::string keys;
+    for (const ZipEntry& e : zip.entries()) keys += (keys.empty() ? "" : ", ") + StripNpy(e.name);
+    if (keys.size() > 200) keys = keys.substr(0, 200) + "...";
+    throw InputError(source, key, "no member '" + key + "' (the archive has: " + keys + ")");
+  }
+  std::vector<uint8_t> scratch;
+  const ByteView view = zip.Extract(*entry, &scratch);
+  if (member_source) *member_source = MemberSource(source, *entry);
+  if (view.data == scratch.data()) return scratch;
+  return std::vector<uint8_t>(view.data, view.data + view.size);
+}
+
+NpyObjectHeader ParseNpyObjectHeader(const uint8_t* bytes, size_t size, const std::string& source) {
+  const RawHeader raw = ParseRawHeader(bytes, size, source);
+  if (!IsObjectDescr(raw.descr))
+    throw InputError(source, "descr", "expected an object array ('|O'), found " + Describe(raw.descr));
+  if (raw.fortran_order) throw InputError(source, "fortran_order", "object arrays are read in C order only");
+  return NpyObjectHeader{raw.shape, raw.data_offset};
+}
+
 NpyArray ReadNpzMember(const std::string& path, const std::string& key) {
   const std::vector<uint8_t> bytes = ReadFileBytes(path);
   return ParseNpzMember(bytes.data(), bytes.size(), path, key);

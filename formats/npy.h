@@ -114,6 +114,20 @@ std::vector<std::string> ListNpzKeys(const std::string& path);
 NpyArray ParseNpzMember(const uint8_t* bytes, size_t size, const std::string& source,
                         const std::string& key);
 NpyArray ReadNpzMember(const std::string& path, const std::string& key);
+// The inflated bytes of one member (a whole .npy file), for readers of what
+// ParseNpy refuses (object arrays: formats/pickle_reader.h
+// ParseNpyObjectArray); *member_source, when given, names it for messages.
+std::vector<uint8_t> ExtractNpzMember(const uint8_t* bytes, size_t size, const std::string& source,
+                                      const std::string& key, std::string* member_source = nullptr);
+
+// The header of a .npy holding an object array (descr '|O', C order): its
+// shape and where the pickle of the array begins. InputError for any other
+// header.
+struct NpyObjectHeader {
+  std::vector<int64_t> shape;
+  size_t data_offset = 0;
+};
+NpyObjectHeader ParseNpyObjectHeader(const uint8_t* bytes, size_t size, const std::string& source);
 
 // Reads a whole file into memory; throws InputError when it cannot.
 std::vector<uint8_t> ReadFileBytes(const std::string& path);

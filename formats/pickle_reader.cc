@@ -633,6 +633,7 @@ struct DtypeInfo {
   DType dtype = DType::kFloat64;
   size_t itemsize = 8;
   bool flexible = false;  // U and S: the size is part of the type.
+  bool object = false;    // 'O' (PickleReadOptions::object_arrays): elements are values.
   char byteorder = '=';   // '<', '>', '|' or '=' (native, little here).
   std::string descr;
 };
@@ -1031,10 +1032,15 @@ class Machine {
         !digits.empty() && digits.size() <= 9 &&
         std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; });
     const uint64_t n = numeric ? std::stoull(digits) : 0;
-    if (kind == 'O')
-      Fail("object arrays (dtype " + Quote(descr) +
-           ") are not supported: their elements are pickled Python objects, which dsag never "
-           "unpickles");
+    if (kind == 'O') {
+      if (!options_.object_arrays || !(digits.empty() || digits == "8"))
+        Fail("object arrays (dtype " + Quote(descr) +
+             ") are not supported here: their elements are pickled Python objects, which only "
+             "the importers that need them read (docs/FORMAT.md, \"Pickles\")");
+      info.object = true;
+      info.itemsize = 8;
+      return info;
+    }
     auto fixed = [&](DType t, size_t size) {
       info.dtype = t;
       info.itemsize = size;
@@ -1087,8 +1093,10 @@ class Machine {
     info.byteorder = order[0];
   }
 
-  const DtypeInfo& UsableDtype(NodeId id, const char* what) {
+  const DtypeInfo& UsableDtype(NodeId id, const char* what, bool object_ok = false) {
     const DtypeInfo& info = DtypeOf(id, what);
+    if (info.object && !object_ok)
+      Fail(std::string("an object dtype is only read as an ndarray's state, not for ") + what);
     if (info.itemsize == 0)
       Fail("dtype " + Quote(info.descr) +
            " has no element size (zero-length strings are not "
@@ -1197,8 +1205,22 @@ class Machine {
     }
     if (items.size() != 4) Fail("expected an ndarray state of 4 or 5 items, found " + What(state));
     std::vector<int64_t> shape = ShapeOf(items[0]);
-    const DtypeInfo dtype = UsableDtype(items[1], "an ndarray");
+    const DtypeInfo dtype = UsableDtype(items[1], "an ndarray", /*object_ok=*/true);
     const bool fortran = TruthOf(items[2], "is_fortran");
+    if (dtype.object) {
+      // The state holds the elements as a list of values.
+      if (shape.size() > 1)
+        Fail("object arrays of rank " + std::to_string(shape.size()) + " are not supported (0 or 1)");
+      if (At(items[3]).kind != NodeKind::kList)
+        Fail("expected the elements of an object array as a list, found " + What(items[3]));
+      const Container& elements = containers_[At(items[3]).ref];
+      const size_t n = shape.empty() ? 1 : static_cast<size_t>(shape[0]);
+      if (elements.items.size() != n)
+        Fail("object array " + ShapeRepr(shape) + " holds " + std::to_string(elements.items.size()) +
+             " elements");
+      nodes_[target] = shape.empty() ? nodes_[elements.items[0]] : nodes_[items[3]];
+      return;
+    }
     const std::string& raw = BytesOf(items[3], "the ndarray data");
     const uint64_t n = ByteCount(shape, dtype);
     if (n != raw.size())
@@ -1747,6 +1769,27 @@ UnpickledValue ParsePickle(const uint8_t* bytes, size_t size, const std::string&
                            const PickleReadOptions& options) {
   CheckOptions(options);
   return Machine(bytes, size, source, options).Run();
+}
+
+UnpickledValue ParseNpyObjectArray(const uint8_t* bytes, size_t size, const std::string& source,
+                                   PickleReadOptions options) {
+  const NpyObjectHeader header = ParseNpyObjectHeader(bytes, size, source);
+  if (header.shape.size() > 1)
+    throw InputError(source, "shape",
+                     "object arrays of rank " + std::to_string(header.shape.size()) +
+                         " are not supported (0 or 1)");
+  options.object_arrays = true;
+  CheckOptions(options);
+  const UnpickledValue v =
+      Machine(bytes + header.data_offset, size - header.data_offset, source, options).Run();
+  // The pickle must be of the array the header describes.
+  const bool list = v.kind() == UnpickledValue::Kind::kList;
+  if (!header.shape.empty() &&
+      (!list || v.elements().size() != static_cast<size_t>(header.shape[0])))
+    throw InputError(source, "data",
+                     "the header says an object array " + ShapeRepr(header.shape) +
+                         ", the pickle holds " + v.Describe());
+  return v;
 }
 
 UnpickledValue ParseJoblib(const uint8_t* bytes, size_t size, const std::string& source,

@@ -158,6 +158,12 @@ struct PickleReadOptions {
   size_t max_objects = size_t{1} << 26;
   // Inflated size of a zlib- or gzip-compressed file, in bytes (64 GiB).
   uint64_t max_decompressed_bytes = uint64_t{64} << 30;
+  // Read NumPy object arrays (dtype 'O') of rank 0 or 1 as their elements: a
+  // 0-d array becomes its one element, a 1-d array a list. Their elements
+  // are pickled values like any other, read by the same rules (nothing is
+  // ever called). Off: they are refused. Only importers whose files are such
+  // arrays turn it on (VideoPose3D's data_3d_h36m.npz).
+  bool object_arrays = false;
 
   // Empty when valid, else the reason.
   std::string Check() const;
@@ -177,6 +183,13 @@ UnpickledValue ParseJoblib(const uint8_t* bytes, size_t size, const std::string&
                            const PickleReadOptions& options = PickleReadOptions());
 UnpickledValue ReadJoblib(const std::string& path,
                           const PickleReadOptions& options = PickleReadOptions());
+
+// An object array saved by np.save (a .npy whose data is a protocol-3
+// pickle of the array), read with options.object_arrays on: the element of a
+// 0-d array, the list of a 1-d one. InputError naming `source` for a header
+// that is not an object array's, or a pickle the reader refuses.
+UnpickledValue ParseNpyObjectArray(const uint8_t* bytes, size_t size, const std::string& source,
+                                   PickleReadOptions options = PickleReadOptions());
 
 // The same value for the writer (formats/pickle_writer.h), so what was read
 // can be written again. Throws core::UsageError if it holds bytes, which the

@@ -32,6 +32,7 @@ dsag_library(prep
     import_ntu.cc
     import_amass.cc
     import_humanact12.cc
+    import_h36m.cc
     ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)

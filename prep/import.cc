@@ -48,14 +48,14 @@ struct Origin {
 }  // namespace
 
 const std::vector<std::string>& ImportSources() {
-  static const std::vector<std::string> kSources = {"ntu-kinect", "amass", "humanact12"};
+  static const std::vector<std::string> kSources = {"ntu-kinect", "amass", "humanact12", "h36m"};
   return kSources;
 }
 
 std::string ImportOptions::Check() const {
   const auto& sources = ImportSources();
   if (std::find(sources.begin(), sources.end(), source) == sources.end())
-    return "source must be ntu-kinect, amass or humanact12, got '" + source + "'";
+    return "source must be ntu-kinect, amass, humanact12 or h36m, got '" + source + "'";
   if (!(fps >= 0) || fps > 1000) return "fps must be 0 (the source's) or in (0, 1000]";
   if (!(source_fps >= 0) || source_fps > 1000) return "source_fps must be 0 or in (0, 1000]";
   if (source_fps > 0 && source != "humanact12")
@@ -188,6 +188,7 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
   if (!problem.empty()) throw UsageError("import options: " + problem);
   std::unique_ptr<ImportSource> source = options.source == "ntu-kinect" ? MakeNtuKinectSource(options)
                                          : options.source == "amass"    ? MakeAmassSource(options)
+                                         : options.source == "h36m"     ? MakeH36mSource(options)
                                                                         : MakeHumanAct12Source(options);
   const int64_t n = source->num_items();
   if (progress) progress->SetTotal(n);

@@ -15,6 +15,10 @@
 //   humanact12  ACTOR's humanact12poses.pkl (poses (T,72), joints3D
 //               (T,24,3), y): smpl24 rotations with the rest skeleton read
 //               off joints3D, the 12 coarse HumanAct12 classes
+//   h36m        VideoPose3D's data_3d_h36m.npz (positions_3d: an object
+//               array holding a pickled dict subject -> action -> (T,32,3)
+//               metres, read with the safe pickle subset): h36m32 joints, no
+//               rotations, the 15 actions, S9 and S11 as cross_subject test
 //
 // Each input item (a file, or an entry of a pickle) is read on its own, in
 // parallel (oneTBB); a bad item becomes a /rejects row with its reason and
@@ -39,7 +43,7 @@
 namespace dsag::prep {
 
 struct ImportOptions {
-  std::string source;  // ntu-kinect | amass | humanact12
+  std::string source;  // ntu-kinect | amass | humanact12 | h36m
   std::string in;      // A file or a folder (see above).
   // Output frame rate; the source's own rate when 0. Sources whose rate
   // differs are resampled (rotations by slerp, positions linearly; joints
@@ -131,6 +135,7 @@ class ImportSource {
 std::unique_ptr<ImportSource> MakeNtuKinectSource(const ImportOptions& options);
 std::unique_ptr<ImportSource> MakeAmassSource(const ImportOptions& options);
 std::unique_ptr<ImportSource> MakeHumanAct12Source(const ImportOptions& options);
+std::unique_ptr<ImportSource> MakeH36mSource(const ImportOptions& options);
 
 // Helpers for the sources.
 // Resamples `sequence` from its fps to `fps` (no-op when 0 or equal); with

@@ -36,6 +36,14 @@ tests/prep/import_test.cc compares against:
       frame), y list of Python ints; three sequences.
   tests/fixtures/import/humanact12_expected.npz
       joints_<i> (T, 24, 3): joints3D turned y-down -> y-up ((x, y, z) -> (x, -y, -z)).
+  tests/fixtures/import/data_3d_h36m.npz
+      What VideoPose3D's data/prepare_data_h36m.py writes: np.savez_compressed
+      with positions_3d = a dict subject -> action -> (T, 32, 3) float32 metres,
+      world frame z up, stored by NumPy as a pickled 0-d object array. S1 has
+      "Directions 1", "TakingPhoto" and "Walking"; S9 "WalkDog 1"; S11 "Dance"
+      (no such action: a reject).
+  tests/fixtures/import/h36m_expected.npz
+      <subject>__<action> (T, 32, 3): the positions turned z up -> y up.
 """
 
 import os
@@ -293,7 +301,63 @@ def make_humanact12():
     np.savez(f"{OUT}/humanact12_expected.npz", **expected)
 
 
+# ---------------------------------------------------------------- Human3.6M
+H36M_PARENTS = [-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 12, 16, 17, 18, 19, 20, 19, 22,
+                12, 24, 25, 26, 27, 28, 27, 30]
+
+
+def h36m_rest():
+    """A standing 32-joint skeleton, y up (metres, child minus parent)."""
+    off = np.zeros((32, 3))
+    for side, sign in ((1, -1), (6, 1)):  # right leg (x < 0), left leg
+        off[side] = [0.13 * sign, 0, 0]
+        off[side + 1] = [0, -0.45, 0]
+        off[side + 2] = [0, -0.44, 0]
+        off[side + 3] = [0, -0.05, 0.14]
+        off[side + 4] = [0, 0, 0.05]
+    off[11] = [0, 0.23, 0]
+    off[12] = [0, 0.25, 0]
+    off[13] = [0, 0.12, 0.02]
+    off[14] = [0, 0.10, 0]
+    off[15] = [0, 0.10, 0]
+    for base, sign in ((16, 1), (24, -1)):
+        off[base] = [0, 0, 0]  # H3.6M's collar joints sit on the thorax
+        off[base + 1] = [0.16 * sign, 0, 0]
+        off[base + 2] = [0.28 * sign, 0, 0]
+        off[base + 3] = [0.25 * sign, 0, 0]
+        off[base + 4] = [0.03 * sign, 0, 0.03]
+        off[base + 5] = [0, 0, 0]
+        off[base + 6] = [0.08 * sign, 0, 0]
+        off[base + 7] = [0, 0, 0]
+    return off
+
+
+def make_h36m():
+    off = h36m_rest()
+    YUP_TO_ZUP = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)  # inverse of (x, z, -y)
+    data, expected = {}, {}
+    for subject, action, T in [("S1", "Directions 1", 6), ("S1", "TakingPhoto", 4), ("S1", "Walking", 5),
+                               ("S9", "WalkDog 1", 7), ("S11", "Dance", 3)]:
+        frames = []
+        for t in range(T):
+            x = np.zeros((32, 3))
+            for j in range(32):
+                p = H36M_PARENTS[j]
+                if p < 0:
+                    x[j] = [0.1 * t, 0.93, 0.01 * len(action)]
+                else:
+                    bend = np.array([0, 0.02 * np.sin(t + j), 0.01 * j % 3 * 0.01])
+                    x[j] = x[p] + off[j] + (bend if j in (18, 19, 26, 27) else 0)
+            frames.append(x)
+        yup = np.stack(frames).astype(np.float32)
+        data.setdefault(subject, {})[action] = (yup.astype(float) @ YUP_TO_ZUP.T).astype(np.float32)
+        expected[f"{subject}__{action}"] = yup
+    np.savez_compressed(f"{OUT}/data_3d_h36m.npz", positions_3d=data)
+    np.savez(f"{OUT}/h36m_expected.npz", **expected)
+
+
 if __name__ == "__main__":
+    make_h36m()
     make_ntu()
     make_amass()
     make_humanact12()

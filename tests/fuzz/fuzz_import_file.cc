@@ -1,5 +1,6 @@
 // Fuzz target for the importers that read one file (prep/import.h): the
-// first byte picks the source (AMASS .npz, HumanAct12 pickle), the rest is
+// first byte picks the source (AMASS .npz, HumanAct12 pickle, Human3.6M
+// .npz with its object array), the rest is
 // the file. Whatever the file, a source either refuses it with
 // core::InputError (a bad file) or reads every item into sound sequences or
 // rejects; any other exception, a crash or an unsound sequence is a bug.
@@ -28,9 +29,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace dsag;
   if (size < 1) return 0;
   prep::ImportOptions options;
-  options.source = data[0] % 2 == 0 ? "amass" : "humanact12";
-  options.in = ScratchFile(options.source == "amass" ? ".npz" : ".pkl");
-  options.up = options.source == "amass" ? "z" : ((data[0] >> 1) % 2 ? "auto" : "y");
+  options.source = data[0] % 3 == 0 ? "amass" : data[0] % 3 == 1 ? "humanact12" : "h36m";
+  options.in = ScratchFile(options.source == "humanact12" ? ".pkl" : ".npz");
+  options.up = options.source == "amass" ? "z" : ((data[0] >> 2) % 2 ? "auto" : "y");
   if (std::FILE* f = std::fopen(options.in.c_str(), "wb")) {
     std::fwrite(data + 1, 1, size - 1, f);
     std::fclose(f);
@@ -39,8 +40,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   std::unique_ptr<prep::ImportSource> source;
   try {
-    source = options.source == "amass" ? prep::MakeAmassSource(options)
-                                       : prep::MakeHumanAct12Source(options);
+    source = options.source == "amass"        ? prep::MakeAmassSource(options)
+             : options.source == "humanact12" ? prep::MakeHumanAct12Source(options)
+                                              : prep::MakeH36mSource(options);
   } catch (const core::InputError&) {
     std::remove(options.in.c_str());
     return 0;

@@ -11,7 +11,9 @@
 #include "core/error.h"
 #include "formats/dataset.h"
 #include "formats/npy.h"
+#include "formats/pickle_reader.h"
 #include "formats/pickle_writer.h"
+#include "core/rest_template.h"
 #include "prep/import.h"
 #include "prep/ntu_skeleton.h"
 #include "prep/pipeline.h"
@@ -292,6 +294,75 @@ TEST(HumanAct12Import, DetectsTheCameraFrameAndReproducesJoints3D) {
   o.up = "-y";
   EXPECT_EQ(Import(o, dir.File("ha2.h5")).sequences[1].actors[0].joints,
             d.sequences[1].actors[0].joints);
+}
+
+TEST(H36mImport, ReadsVideoPose3DsObjectArrayTurnsZUpAndLabelsTheActions) {
+  TempDir dir;
+  prep::ImportOptions o;
+  o.source = "h36m";
+  o.in = FixturePath("import/data_3d_h36m.npz");
+  prep::ImportReport report;
+  const core::Dataset d = Import(o, dir.File("h36m.h5"), &report);
+  EXPECT_EQ(report.up, "z");
+  EXPECT_EQ(d.skeleton.Id(), "h36m32");
+  ASSERT_EQ(d.class_names.size(), 15u);
+  const auto expected = formats::ReadNpz(FixturePath("import/h36m_expected.npz"));
+  ASSERT_EQ(d.sequences.size(), 4u);
+  for (const core::Sequence& s : d.sequences) {
+    std::string key = s.name;
+    key.replace(key.find('/'), 1, "__");
+    EXPECT_EQ(MaxJointError(s, 0, expected.at(key)), 0.0) << s.name;  // a turn by axis swaps
+    EXPECT_EQ(s.fps, 50.0);
+  }
+  EXPECT_EQ(d.class_names[Named(d, "S1/TakingPhoto").label], "Photo");
+  EXPECT_EQ(d.class_names[Named(d, "S9/WalkDog 1").label], "WalkDog");
+  EXPECT_EQ(d.class_names[Named(d, "S1/Directions 1").label], "Directions");
+  EXPECT_EQ(Named(d, "S9/WalkDog 1").splits.at("cross_subject"), 1);
+  EXPECT_EQ(Named(d, "S1/Walking").splits.at("cross_subject"), 0);
+  EXPECT_EQ(Named(d, "S9/WalkDog 1").performer, 9);
+  ASSERT_EQ(d.rejects.size(), 1u);
+  EXPECT_EQ(d.rejects[0].name, "S11/Dance");
+  EXPECT_EQ(d.rejects[0].reason, "unknown_class");
+}
+
+TEST(H36mImport, ObjectArraysAreReadOnlyWhereAskedFor) {
+  // The same member through the readers that do not ask for object arrays.
+  const std::vector<uint8_t> bytes = formats::ReadFileBytes(FixturePath("import/data_3d_h36m.npz"));
+  try {
+    formats::ParseNpzMember(bytes.data(), bytes.size(), "h36m.npz", "positions_3d");
+    ADD_FAILURE() << "an object array was read as an array";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("object"), std::string::npos) << e.what();
+  }
+  const std::vector<uint8_t> npy =
+      formats::ExtractNpzMember(bytes.data(), bytes.size(), "h36m.npz", "positions_3d");
+  const formats::NpyObjectHeader header = formats::ParseNpyObjectHeader(npy.data(), npy.size(), "m");
+  EXPECT_TRUE(header.shape.empty());
+  try {
+    formats::ParsePickle(npy.data() + header.data_offset, npy.size() - header.data_offset, "m");
+    ADD_FAILURE() << "object arrays read without the option";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("object arrays (dtype 'O8') are not supported here"),
+              std::string::npos)
+        << e.what();
+  }
+  const formats::UnpickledValue v = formats::ParseNpyObjectArray(npy.data(), npy.size(), "m");
+  ASSERT_EQ(v.kind(), formats::UnpickledValue::Kind::kDict);
+  EXPECT_EQ(v.Find("S1")->Find("Walking")->array().shape, (std::vector<int64_t>{5, 32, 3}));
+  // A numeric .npy is not an object array.
+  const std::vector<uint8_t> plain = formats::SerializeNpy(formats::NpyArray::FromFloat({2}, {1, 2}));
+  EXPECT_THROW(formats::ParseNpyObjectArray(plain.data(), plain.size(), "p"), core::InputError);
+}
+
+TEST(H36mTopology, ParentsAreVideoPose3DsAndTheTreeIsSound) {
+  const core::Skeleton s = core::SkeletonFromId("h36m32");
+  EXPECT_EQ(s.parents, (std::vector<int>{-1, 0,  1,  2,  3,  4,  0,  6,  7,  8,  9,  0,  11, 12, 13, 14,
+                                         12, 16, 17, 18, 19, 20, 19, 22, 12, 24, 25, 26, 27, 28, 27, 30}));
+  EXPECT_EQ(core::CheckSkeleton(s), "");
+  EXPECT_TRUE(core::IsTopologicallyOrdered(s));
+  EXPECT_EQ(s.body_joints.size() + s.hand_joints.size(), 32u);
+  EXPECT_EQ(s.names[s.left_wrist], "left_wrist");
+  EXPECT_THROW(core::RestOffsets(s), core::UsageError);
 }
 
 formats::PickleValue Floats(std::vector<int64_t> shape, float v) {
