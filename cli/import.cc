@@ -28,6 +28,7 @@ std::string OptionsYaml(const prep::ImportOptions& o) {
     << "  topology: " << o.topology << "\n"
     << "  body_model: \"" << o.body_model << "\"\n"
     << "  manifest: \"" << o.manifest << "\"\n"
+    << "  uestc_views: " << o.uestc_views << "\n"
     << "  min_frames: " << o.min_frames << "\n"
     << "  min_body_frames: " << o.bodies.min_body_frames << "\n";
   return y.str();
@@ -38,7 +39,8 @@ std::string OptionsYaml(const prep::ImportOptions& o) {
 int RunImport(int argc, char** argv) {
   CLI::App app(
       "Read a whole-sequence dataset in the files its own tools ship (NTU RGB+D Kinect "
-      ".skeleton files, AMASS .npz, ACTOR's HumanAct12 pickle, VideoPose3D's Human3.6M npz) "
+      ".skeleton files, AMASS .npz, ACTOR's HumanAct12 pickle and UESTC folder, VideoPose3D's "
+      "Human3.6M npz) "
       "into one dataset file",
       "dsag import");
   CommonOptions common;
@@ -50,7 +52,8 @@ int RunImport(int argc, char** argv) {
   app.add_option("--source", options.source,
                  "ntu-kinect (a folder of .skeleton files, or one) | amass (a folder of .npz, "
                  "searched recursively, or one) | humanact12 (humanact12poses.pkl) | h36m "
-                 "(VideoPose3D's data_3d_h36m.npz)")
+                 "(VideoPose3D's data_3d_h36m.npz) | uestc (ACTOR's folder: "
+                 "vibe_cache_refined.pkl and info/)")
       ->required()
       ->check(CLI::IsMember(prep::ImportSources()));
   app.add_option("--in", options.in, "The input file or folder")->required()->check(CLI::ExistingPath);
@@ -60,11 +63,12 @@ int RunImport(int argc, char** argv) {
                  "often 120)")
       ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--source-fps", options.source_fps,
-                 "humanact12: the rate of the shipped frames (default 20)")
+                 "humanact12, uestc: the rate of the shipped frames (default: 20 for "
+                 "HumanAct12, 30 for UESTC)")
       ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--up", options.up,
                  "The input's up axis, turned to y: auto (detect: head above feet) | y | -y | z "
-                 "| -z (default: amass z, humanact12 and h36m auto, ntu-kinect y)")
+                 "| -z (default: amass z, humanact12, h36m and uestc auto, ntu-kinect y)")
       ->check(CLI::IsMember({"auto", "y", "-y", "z", "-z"}));
   app.add_option("--body-model", options.body_model,
                  "amass: SMPL+H / SMPL-X .npz for rest offsets from each file's betas (default: "
@@ -78,6 +82,11 @@ int RunImport(int argc, char** argv) {
                  "amass: smplh52 (SMPL-X files drop jaw and eyes) | smplx55 (SMPL-X files only)")
       ->capture_default_str()
       ->check(CLI::IsMember({"smplh52", "smplx55"}));
+  app.add_option("--views", options.uestc_views,
+                 "uestc: front (ACTOR's view normalisation: side 2 turned to face the camera, its "
+                 "view 8 left out) | keep")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"front", "keep"}));
   app.add_option("--min-frames", options.min_frames,
                  "Reject sequences shorter than this (after resampling)")
       ->capture_default_str()
@@ -96,6 +105,8 @@ int RunImport(int argc, char** argv) {
                                               {options.body_model, "--body-model"},
                                               {options.manifest, "--manifest"},
                                               {config, "--config"}});
+    if (app.count("--views") && options.source != "uestc")
+      throw core::UsageError("import: --views is for --source uestc");
     if (!config.empty() && options.source != "ntu-kinect")
       throw core::UsageError("import: --config (a class table) is for --source ntu-kinect");
     if (options.source == "ntu-kinect") {

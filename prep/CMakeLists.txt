@@ -33,6 +33,7 @@ dsag_library(prep
     import_amass.cc
     import_humanact12.cc
     import_h36m.cc
+    import_uestc.cc
     ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc
   DEPS
     dsag_core dsag_formats dsag_refine TBB::tbb)

@@ -48,18 +48,20 @@ struct Origin {
 }  // namespace
 
 const std::vector<std::string>& ImportSources() {
-  static const std::vector<std::string> kSources = {"ntu-kinect", "amass", "humanact12", "h36m"};
+  static const std::vector<std::string> kSources = {"ntu-kinect", "amass", "humanact12", "h36m", "uestc"};
   return kSources;
 }
 
 std::string ImportOptions::Check() const {
   const auto& sources = ImportSources();
   if (std::find(sources.begin(), sources.end(), source) == sources.end())
-    return "source must be ntu-kinect, amass, humanact12 or h36m, got '" + source + "'";
+    return "source must be ntu-kinect, amass, humanact12, h36m or uestc, got '" + source + "'";
   if (!(fps >= 0) || fps > 1000) return "fps must be 0 (the source's) or in (0, 1000]";
   if (!(source_fps >= 0) || source_fps > 1000) return "source_fps must be 0 or in (0, 1000]";
-  if (source_fps > 0 && source != "humanact12")
-    return "--source-fps is for --source humanact12 (the other sources carry their rate)";
+  if (source_fps > 0 && source != "humanact12" && source != "uestc")
+    return "--source-fps is for --source humanact12 and uestc (the other sources carry their rate)";
+  if (uestc_views != "front" && uestc_views != "keep")
+    return "uestc views must be front or keep, got '" + uestc_views + "'";
   if (topology != "smplh52" && topology != "smplx55")
     return "topology must be smplh52 or smplx55, got '" + topology + "'";
   if (topology == "smplx55" && source != "amass") return "topology smplx55 is for --source amass";
@@ -189,6 +191,7 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
   std::unique_ptr<ImportSource> source = options.source == "ntu-kinect" ? MakeNtuKinectSource(options)
                                          : options.source == "amass"    ? MakeAmassSource(options)
                                          : options.source == "h36m"     ? MakeH36mSource(options)
+                                         : options.source == "uestc"    ? MakeUestcSource(options)
                                                                         : MakeHumanAct12Source(options);
   const int64_t n = source->num_items();
   if (progress) progress->SetTotal(n);

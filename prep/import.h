@@ -15,6 +15,11 @@
 //   humanact12  ACTOR's humanact12poses.pkl (poses (T,72), joints3D
 //               (T,24,3), y): smpl24 rotations with the rest skeleton read
 //               off joints3D, the 12 coarse HumanAct12 classes
+//   uestc       ACTOR's UESTC folder (vibe_cache_refined.pkl: pose (T,72),
+//               joints3d, orig_cam lists; info/names.txt, num_frames_min.txt,
+//               action_classes.txt): smpl24 rotations on the template
+//               skeleton, the root from VIBE's camera as ACTOR computes it,
+//               ACTOR's view normalisation, its cross-subject split
 //   h36m        VideoPose3D's data_3d_h36m.npz (positions_3d: an object
 //               array holding a pickled dict subject -> action -> (T,32,3)
 //               metres, read with the safe pickle subset): h36m32 joints, no
@@ -43,15 +48,20 @@
 namespace dsag::prep {
 
 struct ImportOptions {
-  std::string source;  // ntu-kinect | amass | humanact12 | h36m
+  std::string source;  // ntu-kinect | amass | humanact12 | h36m | uestc
   std::string in;      // A file or a folder (see above).
   // Output frame rate; the source's own rate when 0. Sources whose rate
   // differs are resampled (rotations by slerp, positions linearly; joints
   // with rotations come from FK after resampling).
   double fps = 0.0;
-  // humanact12: the rate of the shipped frames (20 when 0: ACTOR's and
-  // action2motion's rate for HumanAct12). The other sources carry theirs.
+  // humanact12, uestc: the rate of the shipped frames when 0: 20 for
+  // HumanAct12 (ACTOR's and action2motion's), 30 for UESTC (Kinect v2
+  // video). The other sources carry theirs.
   double source_fps = 0.0;
+  // uestc: front (ACTOR's view normalisation: the second side's views turned
+  // about y by -view * 45 degrees to face the camera, its view 8 left out)
+  // or keep (as VIBE saw them).
+  std::string uestc_views = "front";
   // amass: SMPL+H / SMPL-X / SMPL .npz body model for the rest offsets from
   // each file's betas (prep/body_model.h); "" uses the built-in template.
   std::string body_model;
@@ -136,6 +146,7 @@ std::unique_ptr<ImportSource> MakeNtuKinectSource(const ImportOptions& options);
 std::unique_ptr<ImportSource> MakeAmassSource(const ImportOptions& options);
 std::unique_ptr<ImportSource> MakeHumanAct12Source(const ImportOptions& options);
 std::unique_ptr<ImportSource> MakeH36mSource(const ImportOptions& options);
+std::unique_ptr<ImportSource> MakeUestcSource(const ImportOptions& options);
 
 // Helpers for the sources.
 // Resamples `sequence` from its fps to `fps` (no-op when 0 or equal); with

@@ -44,6 +44,19 @@ tests/prep/import_test.cc compares against:
       (no such action: a reject).
   tests/fixtures/import/h36m_expected.npz
       <subject>__<action> (T, 32, 3): the positions turned z up -> y up.
+  tests/fixtures/import/uestc/vibe_cache_refined.pkl, uestc/info/*.txt
+      ACTOR's UESTC folder: pickle.dump (protocol 4) of {"pose": [(T,72)
+      float32], "joints3d": [(T,49,3) float32], "orig_cam": [(T,4) float32]}
+      with VIBE's y-down camera frame (the root turned 180 degrees about x),
+      and info/names.txt (a<action>_d<view>_p<subject>_c<side>_color.avi),
+      num_frames_min.txt (fewer frames than the poses for the first video),
+      action_classes.txt (40 names). Videos: a0_d1_p001_c1 (side 1),
+      a5_d3_p003_c2 (side 2: turned by -3 * 45 degrees about y),
+      a12_d8_p002_c2 (view 8 of side 2: left out).
+  tests/fixtures/import/uestc_expected.npz
+      <name>_root (T, 3): ACTOR's get_trans_from_vibe(use_z=True) (its get_z
+      with the joints3d), turned like the poses; <name>_orient (T, 3, 3):
+      y-down -> y-up turn @ view turn @ the file's root rotation.
 """
 
 import os
@@ -356,7 +369,64 @@ def make_h36m():
     np.savez(f"{OUT}/h36m_expected.npz", **expected)
 
 
+# ---------------------------------------------------------------- UESTC
+def get_z(cam_s, cam_pos, joints, img_size, flength):
+    """ACTOR's src/datasets/uestc.py get_z, restated."""
+    joints_orth_target = (cam_s * (joints[:, :2] + cam_pos) + 1) * 0.5 * img_size
+    height3d = np.linalg.norm(np.max(joints[:, :2], axis=0) - np.min(joints[:, :2], axis=0))
+    height2d = np.linalg.norm(np.max(joints_orth_target, axis=0) - np.min(joints_orth_target, axis=0))
+    return float(flength * (height3d / height2d))
+
+
+def rot_y(theta):
+    c, s_ = np.cos(theta), np.sin(theta)
+    return np.array([[c, 0, s_], [0, 1, 0], [-s_, 0, c]])
+
+
+def make_uestc():
+    os.makedirs(f"{OUT}/uestc/info", exist_ok=True)
+    videos = [("a0_d1_p001_c1_color.avi", 7, 6), ("a5_d3_p003_c2_color.avi", 5, 5),
+              ("a12_d8_p002_c2_color.avi", 5, 5)]
+    poses, joints, cams, expected = [], [], [], {}
+    FLIP = np.diag([1.0, -1.0, -1.0])  # y down <-> y up
+    for v, (name, T, used) in enumerate(videos):
+        p = np.array([[val for j in range(24) for val in amass_pose(t + v, j, 24) * (0.3 if j == 0 else 1)]
+                      for t in range(T)])
+        for t in range(T):  # the root as a camera sees a standing person: turned about x
+            R = FLIP @ rodrigues(p[t, :3])
+            ang = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+            axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (2 * np.sin(ang))
+            p[t, :3] = axis * ang
+        p = p.astype(np.float32)
+        j3d = np.array([[[0.01 * k + 0.002 * t, 0.02 * (k % 7) - 0.3, 0.1] for k in range(49)]
+                        for t in range(T)], np.float32)
+        cam = np.array([[0.8 + 0.01 * t, 0.8 + 0.01 * t, 0.05 * t - 0.1, 0.2 - 0.02 * t] for t in range(T)],
+                       np.float32)
+        poses.append(p)
+        joints.append(j3d)
+        cams.append(cam)
+        side, view = int(name.split("_")[3][1:]), int(name.split("_")[1][1:])
+        turn = rot_y(-view * np.pi / 4) if side != 1 else np.eye(3)
+        trans = np.array([[cam[t, 2], cam[t, 3], get_z(cam[t, 0], cam[t, 2:4], j3d[t], 540, 500)]
+                          for t in range(used)], float)
+        trans = trans - trans[0]
+        stem = name[:-4]
+        expected[f"{stem}_root"] = (FLIP @ turn @ trans.T).T
+        expected[f"{stem}_orient"] = np.stack([FLIP @ turn @ rodrigues(p[t, :3].astype(float))
+                                               for t in range(used)])
+    with open(f"{OUT}/uestc/vibe_cache_refined.pkl", "wb") as f:
+        pickle.dump({"pose": poses, "joints3d": joints, "orig_cam": cams}, f, protocol=4)
+    with open(f"{OUT}/uestc/info/names.txt", "w") as f:
+        f.write("\n".join(v[0] for v in videos) + "\n")
+    with open(f"{OUT}/uestc/info/num_frames_min.txt", "w") as f:
+        f.write("\n".join(str(v[2]) for v in videos) + "\n")
+    with open(f"{OUT}/uestc/info/action_classes.txt", "w") as f:
+        f.write("\n".join(f"uestc action {i}" for i in range(40)) + "\n")
+    np.savez(f"{OUT}/uestc_expected.npz", **expected)
+
+
 if __name__ == "__main__":
+    make_uestc()
     make_h36m()
     make_ntu()
     make_amass()

@@ -78,7 +78,7 @@ TEST(ImportCommand, UsageMistakesAreNamed) {
     EXPECT_EQ(r.exit_code, 1) << r.err;
     return r.err;
   };
-  EXPECT_NE(err({"import", "--source", "uestc", "--in", FixturePath("import/ntu"), "--out", dir.File("x.h5")})
+  EXPECT_NE(err({"import", "--source", "kit-ml", "--in", FixturePath("import/ntu"), "--out", dir.File("x.h5")})
                 .find("--source"),
             std::string::npos);
   EXPECT_NE(err({"import", "--source", "h36m", "--in", FixturePath("import/ntu"), "--out", dir.File("x.h5")})

@@ -1,6 +1,7 @@
 // Fuzz target for the importers that read one file (prep/import.h): the
 // first byte picks the source (AMASS .npz, HumanAct12 pickle, Human3.6M
-// .npz with its object array), the rest is
+// .npz with its object array, UESTC's pickle beside fixed info/ files), the
+// rest is
 // the file. Whatever the file, a source either refuses it with
 // core::InputError (a bad file) or reads every item into sound sequences or
 // rejects; any other exception, a crash or an unsound sequence is a bug.
@@ -10,6 +11,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "core/error.h"
@@ -29,10 +32,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace dsag;
   if (size < 1) return 0;
   prep::ImportOptions options;
-  options.source = data[0] % 3 == 0 ? "amass" : data[0] % 3 == 1 ? "humanact12" : "h36m";
+  static const char* const kSources[4] = {"amass", "humanact12", "h36m", "uestc"};
+  options.source = kSources[data[0] % 4];
   options.in = ScratchFile(options.source == "humanact12" ? ".pkl" : ".npz");
   options.up = options.source == "amass" ? "z" : ((data[0] >> 2) % 2 ? "auto" : "y");
-  if (std::FILE* f = std::fopen(options.in.c_str(), "wb")) {
+  std::string file = options.in;
+  if (options.source == "uestc") {
+    // The folder: the pickle plus two videos' info files.
+    options.in = ScratchFile("-uestc");
+    std::filesystem::create_directories(options.in + "/info");
+    file = options.in + "/vibe_cache_refined.pkl";
+    std::ofstream(options.in + "/info/names.txt") << "a0_d1_p001_c1_color.avi\na3_d2_p005_c2_color.avi\n";
+    std::ofstream(options.in + "/info/num_frames_min.txt") << "4\n9\n";
+    std::ofstream(options.in + "/info/action_classes.txt") << "zero\none\ntwo\nthree\n";
+  }
+  if (std::FILE* f = std::fopen(file.c_str(), "wb")) {
     std::fwrite(data + 1, 1, size - 1, f);
     std::fclose(f);
   } else {
@@ -42,9 +56,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     source = options.source == "amass"        ? prep::MakeAmassSource(options)
              : options.source == "humanact12" ? prep::MakeHumanAct12Source(options)
-                                              : prep::MakeH36mSource(options);
+             : options.source == "h36m"       ? prep::MakeH36mSource(options)
+                                              : prep::MakeUestcSource(options);
   } catch (const core::InputError&) {
-    std::remove(options.in.c_str());
+    std::remove(file.c_str());
     return 0;
   }
   core::Dataset d;
@@ -61,6 +76,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (!core::CheckSequence(d.skeleton, d.class_names.size(), s).empty()) std::abort();
     if (item.sequences.empty() && item.rejects.empty()) std::abort();
   }
-  std::remove(options.in.c_str());
+  std::remove(file.c_str());
   return 0;
 }

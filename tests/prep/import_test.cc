@@ -14,6 +14,7 @@
 #include "formats/pickle_reader.h"
 #include "formats/pickle_writer.h"
 #include "core/rest_template.h"
+#include "core/rotation.h"
 #include "prep/import.h"
 #include "prep/ntu_skeleton.h"
 #include "prep/pipeline.h"
@@ -352,6 +353,49 @@ TEST(H36mImport, ObjectArraysAreReadOnlyWhereAskedFor) {
   // A numeric .npy is not an object array.
   const std::vector<uint8_t> plain = formats::SerializeNpy(formats::NpyArray::FromFloat({2}, {1, 2}));
   EXPECT_THROW(formats::ParseNpyObjectArray(plain.data(), plain.size(), "p"), core::InputError);
+}
+
+TEST(UestcImport, AppliesActorsViewNormalisationAndCameraTrajectory) {
+  TempDir dir;
+  prep::ImportOptions o;
+  o.source = "uestc";
+  o.in = FixturePath("import/uestc");
+  prep::ImportReport report;
+  const core::Dataset d = Import(o, dir.File("uestc.h5"), &report);
+  EXPECT_EQ(report.up, "-y");  // VIBE's camera frame
+  ASSERT_EQ(d.class_names.size(), 40u);
+  EXPECT_EQ(d.class_names[5], "uestc action 5");
+  ASSERT_EQ(d.sequences.size(), 2u);
+  ASSERT_EQ(d.rejects.size(), 1u);
+  EXPECT_EQ(d.rejects[0].name, "a12_d8_p002_c2_color");
+  EXPECT_EQ(d.rejects[0].reason, "view_left_out");
+  const auto expected = formats::ReadNpz(FixturePath("import/uestc_expected.npz"));
+  for (const core::Sequence& s : d.sequences) {
+    const std::vector<double> root = expected.at(s.name + "_root").ToDouble();
+    const std::vector<double> orient = expected.at(s.name + "_orient").ToDouble();
+    ASSERT_EQ(static_cast<size_t>(s.num_frames) * 3, root.size()) << s.name;
+    for (size_t k = 0; k < root.size(); ++k) EXPECT_NEAR(s.actors[0].root[k], root[k], 1e-5) << s.name;
+    for (int t = 0; t < s.num_frames; ++t) {
+      float R[9];
+      core::SixdToRotationMatrix(&s.actors[0].rotations_6d[static_cast<size_t>(t) * 24 * 6], R);
+      for (int e = 0; e < 9; ++e) EXPECT_NEAR(R[e], orient[9 * t + e], 1e-5) << s.name << " t " << t;
+    }
+    EXPECT_EQ(s.fps, 30.0);
+  }
+  const core::Sequence& a = Named(d, "a0_d1_p001_c1_color");
+  EXPECT_EQ(a.num_frames, 6);  // num_frames_min.txt cuts the 7 poses
+  EXPECT_EQ(a.label, 0);
+  EXPECT_EQ(a.performer, 1);
+  EXPECT_EQ(a.splits.at("cross_subject"), 0);  // subject 1 trains
+  const core::Sequence& b = Named(d, "a5_d3_p003_c2_color");
+  EXPECT_EQ(b.splits.at("cross_subject"), 1);  // subject 3 tests
+  EXPECT_EQ(b.camera, 3);
+  EXPECT_EQ(b.setup, 2);
+  // Without the normalisation: view 8 stays and side 2 is not turned.
+  o.uestc_views = "keep";
+  const core::Dataset k = Import(o, dir.File("keep.h5"));
+  EXPECT_EQ(k.sequences.size(), 3u);
+  EXPECT_NE(Named(k, "a5_d3_p003_c2_color").actors[0].rotations_6d[0], b.actors[0].rotations_6d[0]);
 }
 
 TEST(H36mTopology, ParentsAreVideoPose3DsAndTheTreeIsSound) {
