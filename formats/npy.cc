@@ -988,9 +988,11 @@ std::vector<std::string> ListNpzKeys(const std::string& path) {
   return ListNpzKeys(bytes.data(), bytes.size(), path);
 }
 
-NpyArray ParseNpzMember(const uint8_t* bytes, size_t size, const std::string& source,
-                        const std::string& key) {
-  const ZipReader zip(bytes, size, source);
+namespace {
+
+// The member `key` (with or without ".npy"); InputError listing the members
+// when there is none.
+const ZipEntry& FindNpzMember(const ZipReader& zip, const std::string& source, const std::string& key) {
   const ZipEntry* entry = zip.Find(key + ".npy");
   if (entry == nullptr) entry = zip.Find(key);
   if (entry == nullptr || IsDirectoryEntry(*entry)) {
@@ -999,6 +1001,15 @@ NpyArray ParseNpzMember(const uint8_t* bytes, size_t size, const std::string& so
     if (keys.size() > 200) keys = keys.substr(0, 200) + "...";
     throw InputError(source, key, "no member '" + key + "' (the archive has: " + keys + ")");
   }
+  return *entry;
+}
+
+}  // namespace
+
+NpyArray ParseNpzMember(const uint8_t* bytes, size_t size, const std::string& source,
+                        const std::string& key) {
+  const ZipReader zip(bytes, size, source);
+  const ZipEntry* entry = &FindNpzMember(zip, source, key);
   std::vector<uint8_t> scratch;
   const ByteView view = zip.Extract(*entry, &scratch);
   const std::string member_source = MemberSource(source, *entry);
@@ -1009,14 +1020,7 @@ NpyArray ParseNpzMember(const uint8_t* bytes, size_t size, const std::string& so
 std::vector<uint8_t> ExtractNpzMember(const uint8_t* bytes, size_t size, const std::string& source,
                                       const std::string& key, std::string* member_source) {
   const ZipReader zip(bytes, size, source);
-  const ZipEntry* entry = zip.Find(key + ".npy");
-  if (entry == nullptr) entry = zip.Find(key);
-  if (entry == nullptr || IsDirectoryEntry(*entry)) {
-    std::string keys;
-    for (const ZipEntry& e : zip.entries()) keys += (keys.empty() ? "" : ", ") + StripNpy(e.name);
-    if (keys.size() > 200) keys = keys.substr(0, 200) + "...";
-    throw InputError(source, key, "no member '" + key + "' (the archive has: " + keys + ")");
-  }
+  const ZipEntry* entry = &FindNpzMember(zip, source, key);
   std::vector<uint8_t> scratch;
   const ByteView view = zip.Extract(*entry, &scratch);
   if (member_source) *member_source = MemberSource(source, *entry);

@@ -6,8 +6,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <set>
 
+#include "core/canonical.h"
 #include "core/error.h"
 #include "core/kinematics.h"
 #include "core/resample.h"
@@ -161,6 +163,39 @@ std::vector<float> RestOffsetsOfPositions(const core::Skeleton& skeleton, int nu
       offsets[3 * j + c] = static_cast<float>(median * mean[c] / norm);
   }
   return offsets;
+}
+
+std::string VoteUpAxis(const core::Skeleton& skeleton, size_t count,
+                       const std::function<bool(size_t, core::Sequence*)>& fill,
+                       const std::string& source, const std::string& field) {
+  std::map<std::string, int> votes;
+  for (size_t i = 0; i < count; ++i) {
+    core::Sequence s;
+    if (!fill(i, &s)) continue;
+    const core::UpAxisGuess g = core::DetectUpAxis(skeleton, s);
+    if (!g.axis.empty()) ++votes[g.axis];
+  }
+  std::string best;
+  int most = 0;
+  for (const auto& [axis, n] : votes)
+    if (n > most) best = axis, most = n;
+  if (best.empty())
+    throw InputError(source, field,
+                     "cannot tell the up axis (no sequence has the head clearly above the feet); "
+                     "give --up y|-y|z|-z");
+  return best;
+}
+
+void ListInputs(const std::string& in, const std::string& suffix, std::string* root,
+                std::vector<std::string>* files) {
+  std::error_code ec;
+  if (fs::is_regular_file(in, ec)) {
+    *root = fs::path(in).parent_path().string();
+    *files = {fs::path(in).filename().string()};
+  } else {
+    *root = in;
+    *files = ListFilesWithSuffix(in, suffix);
+  }
 }
 
 std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std::string& suffix) {

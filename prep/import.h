@@ -35,6 +35,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -170,6 +171,17 @@ std::vector<float> AxisAngleToSixd(const std::vector<double>& poses, int num_fra
                                    const std::string& source, const std::string& field);
 // FK joints of an actor with rotations_6d, root and rest_offsets filled.
 void ComputeJoints(const core::Skeleton& skeleton, int num_frames, core::ActorMotion* actor);
+// The up axis most of `count` sequences vote for (core::DetectUpAxis of
+// skeleton's joints); fill(i, &sequence) gives sequence i's joints, or
+// returns false to skip it. InputError naming source and field when none
+// votes.
+std::string VoteUpAxis(const core::Skeleton& skeleton, size_t count,
+                       const std::function<bool(size_t, core::Sequence*)>& fill,
+                       const std::string& source, const std::string& field);
+// The inputs of a source reading one file or a folder of files: root and
+// the paths under it (ListFilesWithSuffix), or the file alone.
+void ListInputs(const std::string& in, const std::string& suffix, std::string* root,
+                std::vector<std::string>* files);
 // Files under `root` (recursively) whose names end in `suffix`, as paths
 // relative to root, sorted; UsageError when root is not a folder.
 std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std::string& suffix);

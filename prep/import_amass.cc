@@ -47,14 +47,7 @@ class AmassSource : public ImportSource {
       : options_(options),
         skeleton_(core::MakeSkeleton(options.topology == "smplx55" ? core::Topology::kSmplx55
                                                                     : core::Topology::kSmplh52)) {
-    std::error_code ec;
-    if (fs::is_regular_file(options.in, ec)) {
-      root_ = fs::path(options.in).parent_path().string();
-      files_ = {fs::path(options.in).filename().string()};
-    } else {
-      root_ = options.in;
-      files_ = ListFilesWithSuffix(options.in, ".npz");
-    }
+    ListInputs(options.in, ".npz", &root_, &files_);
     const std::string up = options.up.empty() ? "z" : options.up;
     if (up == "auto")
       throw UsageError("import: --up auto is not offered for amass (AMASS is z up; give the axis)");

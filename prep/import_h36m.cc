@@ -127,29 +127,17 @@ class H36mSource : public ImportSource {
   }
 
   std::string DetectUp() const {
-    std::map<std::string, int> votes;
-    for (const auto& [subject, action] : items_) {
-      const formats::UnpickledRef ref = root_.Key(subject).Key(action);
-      if (ref.kind() != formats::UnpickledValue::Kind::kArray) continue;
+    return VoteUpAxis(skeleton_, items_.size(), [&](size_t i, core::Sequence* s) {
+      const formats::UnpickledRef ref = root_.Key(items_[i].first).Key(items_[i].second);
+      if (ref.kind() != formats::UnpickledValue::Kind::kArray) return false;
       const formats::NpyArray& a = ref.value().array();
-      if (a.shape.size() != 3 || a.shape[1] != 32 || a.shape[2] != 3) continue;
-      core::Sequence s;
-      s.num_frames = static_cast<int>(a.shape[0]);
-      core::ActorMotion m;
-      m.joints = a.ToFloat();
-      s.actors.push_back(std::move(m));
-      const core::UpAxisGuess g = core::DetectUpAxis(skeleton_, s);
-      if (!g.axis.empty()) ++votes[g.axis];
-    }
-    std::string best;
-    int most = 0;
-    for (const auto& [axis, n] : votes)
-      if (n > most) best = axis, most = n;
-    if (best.empty())
-      throw InputError(options_.in, "positions_3d",
-                       "cannot tell the up axis (no sequence has the head clearly above the feet); "
-                       "give --up y|-y|z|-z");
-    return best;
+      if (a.shape.size() != 3 || a.shape[1] != 32 || a.shape[2] != 3 || !formats::IsNumericDType(a.dtype))
+        return false;
+      s->num_frames = static_cast<int>(a.shape[0]);
+      s->actors.resize(1);
+      s->actors[0].joints = a.ToFloat();
+      return true;
+    }, options_.in, "positions_3d");
   }
 
   ImportOptions options_;

@@ -123,26 +123,18 @@ class HumanAct12Source : public ImportSource {
 
   // The up axis most sequences' joints3D vote for.
   std::string DetectUp() const {
-    std::map<std::string, int> votes;
-    for (int64_t i = 0; i < count_; ++i) {
-      const formats::NpyArray& j = root_.Key("joints3D").Index(static_cast<size_t>(i)).Array({-1, 24, 3});
-      core::Sequence s;
-      s.num_frames = static_cast<int>(j.shape[0]);
-      core::ActorMotion a;
-      a.joints = j.ToFloat();
-      s.actors.push_back(std::move(a));
-      const core::UpAxisGuess g = core::DetectUpAxis(skeleton_, s);
-      if (!g.axis.empty()) ++votes[g.axis];
-    }
-    std::string best;
-    int most = 0;
-    for (const auto& [axis, n] : votes)
-      if (n > most) best = axis, most = n;
-    if (best.empty())
-      throw InputError(options_.in, "joints3D",
-                       "cannot tell the up axis (no sequence has the head clearly above the feet); "
-                       "give --up y|-y|z|-z");
-    return best;
+    return VoteUpAxis(skeleton_, static_cast<size_t>(count_), [&](size_t i, core::Sequence* s) {
+      // A malformed entry does not vote (it becomes a reject when read).
+      const formats::UnpickledRef ref = root_.Key("joints3D").Index(i);
+      if (ref.kind() != formats::UnpickledValue::Kind::kArray) return false;
+      const formats::NpyArray& j = ref.value().array();
+      if (j.shape.size() != 3 || j.shape[1] != 24 || j.shape[2] != 3 || !formats::IsNumericDType(j.dtype))
+        return false;
+      s->num_frames = static_cast<int>(j.shape[0]);
+      s->actors.resize(1);
+      s->actors[0].joints = j.ToFloat();
+      return true;
+    }, options_.in, "joints3D");
   }
 
   ImportOptions options_;

@@ -18,14 +18,7 @@ class NtuKinectSource : public ImportSource {
  public:
   explicit NtuKinectSource(const ImportOptions& options)
       : options_(options), skeleton_(core::MakeSkeleton(core::Topology::kNtu25)) {
-    std::error_code ec;
-    if (fs::is_regular_file(options.in, ec)) {
-      root_ = fs::path(options.in).parent_path().string();
-      files_ = {fs::path(options.in).filename().string()};
-    } else {
-      root_ = options.in;
-      files_ = ListFilesWithSuffix(options.in, ".skeleton");
-    }
+    ListInputs(options.in, ".skeleton", &root_, &files_);
     for (const ActionClass& c : options.ntu_classes.classes) {
       classes_.push_back(c);
       classes_.back().keep = true;

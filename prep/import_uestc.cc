@@ -215,41 +215,29 @@ class UestcSource : public ImportSource {
   // The up axis FK of the poses (template skeleton) votes for, over a sample
   // of sequences.
   std::string DetectUp() const {
-    std::map<std::string, int> votes;
     const size_t n = names_.size(), step = std::max<size_t>(1, n / 200);
     std::vector<int> map(24);
     for (int j = 0; j < 24; ++j) map[static_cast<size_t>(j)] = j;
-    for (size_t k = 0; k < n; k += step) {
-      const formats::UnpickledRef ref = root_.Key("pose").Index(k);
-      if (ref.kind() != formats::UnpickledValue::Kind::kArray) continue;
+    return VoteUpAxis(skeleton_, (n + step - 1) / step, [&](size_t i, core::Sequence* s) {
+      const formats::UnpickledRef ref = root_.Key("pose").Index(i * step);
+      if (ref.kind() != formats::UnpickledValue::Kind::kArray) return false;
       const formats::NpyArray& p = ref.value().array();
-      if (p.shape.size() != 2 || p.shape[1] != 72 || p.shape[0] < 1) continue;
-      core::Sequence s;
-      s.num_frames = static_cast<int>(std::min<int64_t>(p.shape[0], 64));
+      if (p.shape.size() != 2 || p.shape[1] != 72 || p.shape[0] < 1) return false;
+      s->num_frames = static_cast<int>(std::min<int64_t>(p.shape[0], 64));
       std::vector<double> poses = p.ToDouble();
-      poses.resize(static_cast<size_t>(s.num_frames) * 72);
+      poses.resize(static_cast<size_t>(s->num_frames) * 72);
       core::ActorMotion a;
       try {
-        a.rotations_6d = AxisAngleToSixd(poses, s.num_frames, 72, map, nullptr, "", "");
+        a.rotations_6d = AxisAngleToSixd(poses, s->num_frames, 72, map, nullptr, "", "");
       } catch (const InputError&) {
-        continue;
+        return false;
       }
-      a.root.assign(static_cast<size_t>(s.num_frames) * 3, 0.0f);
+      a.root.assign(static_cast<size_t>(s->num_frames) * 3, 0.0f);
       a.rest_offsets.assign(offsets_.begin(), offsets_.end());
-      ComputeJoints(skeleton_, s.num_frames, &a);
-      s.actors.push_back(std::move(a));
-      const core::UpAxisGuess g = core::DetectUpAxis(skeleton_, s);
-      if (!g.axis.empty()) ++votes[g.axis];
-    }
-    std::string best;
-    int most = 0;
-    for (const auto& [axis, count] : votes)
-      if (count > most) best = axis, most = count;
-    if (best.empty())
-      throw InputError(root_.source(), "pose",
-                       "cannot tell the up axis (no pose has the head clearly above the feet); "
-                       "give --up y|-y|z|-z");
-    return best;
+      ComputeJoints(skeleton_, s->num_frames, &a);
+      s->actors.push_back(std::move(a));
+      return true;
+    }, root_.source(), "pose");
   }
 
   ImportOptions options_;
