@@ -28,6 +28,8 @@ std::string OptionsYaml(const prep::ImportOptions& o) {
     << "  topology: " << o.topology << "\n"
     << "  body_model: \"" << o.body_model << "\"\n"
     << "  manifest: \"" << o.manifest << "\"\n"
+    << "  labels: \"" << o.labels << "\"\n"
+    << "  babel_classes: " << o.babel_classes << "\n"
     << "  uestc_views: " << o.uestc_views << "\n"
     << "  min_frames: " << o.min_frames << "\n"
     << "  min_body_frames: " << o.bodies.min_body_frames << "\n";
@@ -78,6 +80,14 @@ int RunImport(int argc, char** argv) {
                  "amass: CSV with folder (the .npz path under --in), name, class_name and/or "
                  "source_id, split_<name> (default: one class 'unlabelled')")
       ->check(CLI::ExistingFile);
+  app.add_option("--labels", options.labels,
+                 "amass: BABEL's babel_v1.0_release folder (train.json, val.json): one clip per "
+                 "segment and action category, split 'babel' (default: --manifest, or none)")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--babel-classes", options.babel_classes,
+                 "amass --labels: babel60 | babel120 (BABEL's action-recognition subsets) | babel150")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"babel60", "babel120", "babel150"}));
   app.add_option("--topology", options.topology,
                  "amass: smplh52 (SMPL-X files drop jaw and eyes) | smplx55 (SMPL-X files only)")
       ->capture_default_str()
@@ -104,6 +114,7 @@ int RunImport(int argc, char** argv) {
     const OutputGuard guard({{out, "--out"}}, {{options.in, "--in"},
                                               {options.body_model, "--body-model"},
                                               {options.manifest, "--manifest"},
+                                              {options.labels, "--labels"},
                                               {config, "--config"}});
     if (app.count("--views") && options.source != "uestc")
       throw core::UsageError("import: --views is for --source uestc");

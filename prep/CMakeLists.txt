@@ -34,6 +34,7 @@ dsag_library(prep
     import_humanact12.cc
     import_h36m.cc
     import_uestc.cc
+    babel.cc
     ${CMAKE_CURRENT_BINARY_DIR}/default_config.cc
   DEPS
-    dsag_core dsag_formats dsag_refine TBB::tbb)
+    dsag_core dsag_formats dsag_refine TBB::tbb nlohmann_json::nlohmann_json)

@@ -69,6 +69,10 @@ std::string ImportOptions::Check() const {
   if (topology == "smplx55" && source != "amass") return "topology smplx55 is for --source amass";
   if (!body_model.empty() && source != "amass") return "a body model is for --source amass";
   if (!manifest.empty() && source != "amass") return "a manifest is for --source amass";
+  if (!labels.empty() && source != "amass") return "BABEL labels are for --source amass";
+  if (!labels.empty() && !manifest.empty()) return "give BABEL labels or a manifest, not both";
+  if (babel_classes != "babel60" && babel_classes != "babel120" && babel_classes != "babel150")
+    return "babel classes must be babel60, babel120 or babel150, got '" + babel_classes + "'";
   if (min_frames < 1) return "min_frames must be at least 1";
   if (!(up.empty() || up == "auto" || up == "y" || up == "-y" || up == "z" || up == "-z"))
     return "up must be auto, y, -y, z or -z, got '" + up + "'";

@@ -10,8 +10,9 @@
 //               (T,156)) or SMPL-X (*_stageii.npz, poses (T,165)) release:
 //               smplh52 (or smplx55) local rotations, z up turned to y up,
 //               rest offsets from the betas with --body-model, else the
-//               built-in template; labels from a --manifest CSV, else one
-//               class "unlabelled"
+//               built-in template; labels from BABEL (--labels, clips per
+//               segment and category) or a --manifest CSV, else one class
+//               "unlabelled"
 //   humanact12  ACTOR's humanact12poses.pkl (poses (T,72), joints3D
 //               (T,24,3), y): smpl24 rotations with the rest skeleton read
 //               off joints3D, the 12 coarse HumanAct12 classes
@@ -70,6 +71,15 @@ struct ImportOptions {
   // .npz), class_name, optional source_id and split_<name> (0/1 or
   // train/test); files it does not list are rejected as not_in_manifest.
   std::string manifest;
+  // amass: BABEL's babel_v1.0_release folder (prep/babel.h): each file is
+  // cut into one clip per (segment, action category) of its annotations,
+  // labelled by the category, split `babel` from train.json (0) / val.json
+  // (1). Exclusive with manifest.
+  std::string labels;
+  // amass with labels: the class set, BABEL's action-recognition subsets
+  // babel60 or babel120, or babel150 (every category); clips of other
+  // categories are rejected as class_not_kept.
+  std::string babel_classes = "babel60";
   // amass: smplh52 (SMPL-X drops jaw and eyes) or smplx55 (SMPL-X files only).
   std::string topology = "smplh52";
   // The input's up axis: "" the source's convention (amass z, humanact12

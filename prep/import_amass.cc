@@ -12,6 +12,7 @@
 #include "core/rotation.h"
 #include "core/text.h"
 #include "formats/npy.h"
+#include "prep/babel.h"
 #include "prep/body_model.h"
 #include "prep/import.h"
 
@@ -63,7 +64,9 @@ class AmassSource : public ImportSource {
       template_offsets_ = core::RestOffsets(skeleton_);
       rest_ = "the built-in template (1.70 m; the files' betas are not used)";
     }
-    if (options.manifest.empty()) {
+    if (!options.labels.empty()) {
+      LoadBabel(options.labels);
+    } else if (options.manifest.empty()) {
       classes_.push_back(ActionClass{0, "unlabelled", 1, false, true, "no labels given"});
     } else {
       LoadManifest(options.manifest);
@@ -75,7 +78,9 @@ class AmassSource : public ImportSource {
   int64_t num_items() const override { return static_cast<int64_t>(files_.size()); }
   std::string item_name(int64_t i) const override { return files_[static_cast<size_t>(i)]; }
   const std::vector<ActionClass>& classes() const override { return classes_; }
-  bool keep_all_classes() const override { return !options_.manifest.empty(); }
+  bool keep_all_classes() const override {
+    return !options_.manifest.empty() || !options_.labels.empty();
+  }
   std::string rest_description() const override { return rest_; }
   std::vector<core::Reject> listing_rejects() const override { return listing_rejects_; }
   std::string up_axis() const override { return up_; }
@@ -95,6 +100,14 @@ class AmassSource : public ImportSource {
       if (it == manifest_.end())
         return reject("not_in_manifest", file + " is not listed in " + options_.manifest);
       entry = &it->second;
+    }
+
+    const std::vector<size_t>* babel = nullptr;
+    if (!options_.labels.empty()) {
+      const auto it = babel_by_key_.find(key);
+      if (it == babel_by_key_.end())
+        return reject("not_in_babel", file + " has no entry in " + options_.labels);
+      babel = &it->second;
     }
 
     const std::vector<uint8_t> bytes = formats::ReadFileBytes(path);
@@ -188,11 +201,93 @@ class AmassSource : public ImportSource {
       s.splits = entry->splits;
     }
     s.actors.push_back(std::move(a));
-    item.sequences.push_back(std::move(s));
+    if (babel) {
+      CutBabelClips(s, key, *babel, &item);
+    } else {
+      item.sequences.push_back(std::move(s));
+    }
     return item;
   }
 
  private:
+  // One clip per (segment, category) of each BABEL entry of the file, as
+  // BABEL's action-recognition data generation cuts them (frames
+  // [floor(fps start_t), floor(fps end_t)), without its 5-second chunks).
+  void CutBabelClips(const core::Sequence& whole, const std::string& key,
+                     const std::vector<size_t>& entries, ImportedItem* item) const {
+    const int J = skeleton_.num_joints();
+    for (size_t e : entries) {
+      const BabelEntry& entry = babel_[e];
+      for (size_t k = 0; k < entry.segments.size(); ++k) {
+        const BabelSegment& seg = entry.segments[k];
+        const int start = static_cast<int>(std::floor(whole.fps * seg.start_t));
+        const int end = std::min(whole.num_frames, static_cast<int>(std::floor(whole.fps * seg.end_t)));
+        for (const std::string& cat : seg.act_cats) {
+          const std::string name = core::EscapeInvalidUtf8(key + "/" + entry.sid + "/" + std::to_string(k) + "/" + cat);
+          const auto label = class_of_category_.find(cat);
+          if (label == class_of_category_.end()) {
+            item->rejects.push_back({name, "class_not_kept",
+                                     "category '" + core::EscapeInvalidUtf8(cat) + "' is not in " +
+                                         options_.babel_classes});
+            continue;
+          }
+          if (end <= start) {
+            item->rejects.push_back({name, "empty_segment",
+                                     "segment " + std::to_string(seg.start_t) + "-" + std::to_string(seg.end_t) +
+                                         " s holds no frame of the " + std::to_string(whole.num_frames) +
+                                         " at " + std::to_string(whole.fps) + " fps"});
+            continue;
+          }
+          core::Sequence clip;
+          clip.name = name;
+          clip.label = label->second;
+          clip.num_frames = end - start;
+          clip.fps = whole.fps;
+          clip.splits["babel"] = entry.split;
+          const core::ActorMotion& a = whole.actors[0];
+          core::ActorMotion c;
+          c.rotations_6d.assign(a.rotations_6d.begin() + static_cast<int64_t>(start) * J * 6,
+                                a.rotations_6d.begin() + static_cast<int64_t>(end) * J * 6);
+          c.joints.assign(a.joints.begin() + static_cast<int64_t>(start) * J * 3,
+                          a.joints.begin() + static_cast<int64_t>(end) * J * 3);
+          c.root.assign(a.root.begin() + 3 * start, a.root.begin() + 3 * end);
+          c.valid.assign(a.valid.begin() + start, a.valid.begin() + end);
+          c.rest_offsets = a.rest_offsets;
+          clip.actors.push_back(std::move(c));
+          item->sequences.push_back(std::move(clip));
+        }
+      }
+    }
+  }
+
+  void LoadBabel(const std::string& folder) {
+    babel_ = ReadBabelFolder(folder);
+    const size_t n = options_.babel_classes == "babel60" ? 60 : options_.babel_classes == "babel120" ? 120 : 150;
+    const std::vector<std::string>& cats = BabelActionCategories();
+    for (size_t c = 0; c < n; ++c) {
+      classes_.push_back(ActionClass{static_cast<int>(c), cats[c], 1, false, true, ""});
+      class_of_category_[cats[c]] = static_cast<int>(c);
+    }
+    // BABEL's feat_p names the file under the AMASS root ("KIT/KIT/4/x.npz");
+    // archives unpacked one level flatter ("KIT/4/x.npz") match too.
+    std::map<std::string, bool> have;
+    for (const std::string& f : files_) have[StripNpz(f)] = true;
+    for (size_t e = 0; e < babel_.size(); ++e) {
+      const std::string full = StripNpz(babel_[e].feat_p);
+      const size_t slash = full.find('/');
+      const std::string flat = slash == std::string::npos ? full : full.substr(slash + 1);
+      const std::string key = have.count(full) ? full : have.count(flat) ? flat : "";
+      if (key.empty()) {
+        listing_rejects_.push_back({babel_[e].sid, "missing_input",
+                                    "BABEL entry " + babel_[e].sid + ": no " + babel_[e].feat_p + " under " +
+                                        options_.in});
+        continue;
+      }
+      babel_by_key_[key].push_back(e);
+    }
+  }
+
+
   void LoadManifest(const std::string& path) {
     const std::vector<ManifestEntry> entries = ReadManifest(path);
     // Classes in the manifest's order of first appearance, or by source id
@@ -249,6 +344,9 @@ class AmassSource : public ImportSource {
   std::vector<ActionClass> classes_;
   std::map<std::string, ManifestEntry> manifest_;  // by path without .npz
   std::map<int, int> class_of_entry_;              // manifest line -> class index
+  std::vector<BabelEntry> babel_;
+  std::map<std::string, std::vector<size_t>> babel_by_key_;  // file key -> entries
+  std::map<std::string, int> class_of_category_;
   std::vector<core::Reject> listing_rejects_;
 };
 

@@ -53,6 +53,13 @@ tests/prep/import_test.cc compares against:
       action_classes.txt (40 names). Videos: a0_d1_p001_c1 (side 1),
       a5_d3_p003_c2 (side 2: turned by -3 * 45 degrees about y),
       a12_d8_p002_c2 (view 8 of side 2: left out).
+  tests/fixtures/import/babel/train.json, babel/val.json
+      BABEL's layout (json.dump of entries keyed by babel_sid): 7001 labels the
+      SMPL+H file by frame_ann (feat_p with AMASS's doubled folder
+      "CMU/CMU/01/..."): walk 0-0.04 s, [t pose, clap] 0.04-0.1 s, a
+      "transition" (no category), [jump] 0.2-0.3 s (past the 0.1 s of motion);
+      7002 (val) labels the SMPL-X file by seq_ann [stand]; 7003 names a file
+      that is not there.
   tests/fixtures/import/uestc_expected.npz
       <name>_root (T, 3): ACTOR's get_trans_from_vibe(use_z=True) (its get_z
       with the joints3d), turned like the poses; <name>_orient (T, 3, 3):
@@ -425,7 +432,34 @@ def make_uestc():
     np.savez(f"{OUT}/uestc_expected.npz", **expected)
 
 
+# ---------------------------------------------------------------- BABEL
+def make_babel():
+    import json
+    os.makedirs(f"{OUT}/babel", exist_ok=True)
+
+    def label(cats, seg, start=None, end=None):
+        d = {"act_cat": cats, "proc_label": " ".join(cats or []), "raw_label": "x", "seg_id": seg}
+        if start is not None:
+            d["start_t"], d["end_t"] = start, end
+        return d
+    train = {"7001": {"babel_sid": 7001, "feat_p": "CMU/CMU/01/01_01_poses.npz", "dur": 0.1, "url": "",
+                      "seq_ann": {"babel_lid": "a", "anntr_id": "b", "mul_act": True,
+                                  "labels": [label(["walk"], "s0")]},
+                      "frame_ann": {"babel_lid": "c", "anntr_id": "d", "mul_act": True,
+                                    "labels": [label(["walk"], "f0", 0.0, 0.04),
+                                               label(["t pose", "clap"], "f1", 0.04, 0.1),
+                                               label(None, "f2", 0.0, 0.1),
+                                               label(["jump"], "f3", 0.2, 0.3)]}},
+             "7003": {"babel_sid": 7003, "feat_p": "CMU/CMU/09/09_09_poses.npz", "dur": 2.0, "url": "",
+                      "seq_ann": {"labels": [label(["run"], "s9")]}, "frame_ann": None}}
+    val = {"7002": {"babel_sid": 7002, "feat_p": "KIT/3/walk_stageii.npz", "dur": 8 / 60, "url": "",
+                    "seq_ann": {"labels": [label(["stand"], "s1")]}, "frame_ann": None}}
+    json.dump(train, open(f"{OUT}/babel/train.json", "w"), indent=2)
+    json.dump(val, open(f"{OUT}/babel/val.json", "w"), indent=2)
+
+
 if __name__ == "__main__":
+    make_babel()
     make_uestc()
     make_h36m()
     make_ntu()

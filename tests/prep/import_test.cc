@@ -15,6 +15,7 @@
 #include "formats/pickle_writer.h"
 #include "core/rest_template.h"
 #include "core/rotation.h"
+#include "prep/babel.h"
 #include "prep/import.h"
 #include "prep/ntu_skeleton.h"
 #include "prep/pipeline.h"
@@ -266,6 +267,82 @@ TEST(AmassImport, ManifestGivesNamesClassesAndSplitsAndRejectsWhatItLacks) {
   for (const auto& r : d.rejects) reasons[r.name] = r.reason;
   EXPECT_EQ(reasons.at("gone_01"), "missing_input");
   EXPECT_EQ(reasons.at("CMU/01/shape"), "not_in_manifest");
+}
+
+TEST(AmassImport, BabelLabelsCutOneClipPerSegmentAndCategory) {
+  TempDir dir;
+  prep::ImportOptions o;
+  o.source = "amass";
+  o.in = FixturePath("import/amass");
+  o.labels = FixturePath("import/babel");
+  o.babel_classes = "babel120";
+  const core::Dataset d = Import(o, dir.File("babel.h5"));
+  ASSERT_EQ(d.class_names.size(), 120u);
+  EXPECT_EQ(d.class_names[0], "walk");
+  EXPECT_EQ(d.class_names[62], "clap");
+  std::map<std::string, const core::Sequence*> by_name;
+  for (const auto& s : d.sequences) by_name[s.name] = &s;
+  ASSERT_EQ(by_name.size(), 4u);
+  // 12 frames at 120 fps: walk 0-0.04 s is frames [0, 4); t pose and clap share [4, 12).
+  const core::Sequence& walk = *by_name.at("CMU/01/01_01_poses/7001/0/walk");
+  EXPECT_EQ(walk.num_frames, 4);
+  EXPECT_EQ(d.class_names[walk.label], "walk");
+  EXPECT_EQ(walk.splits.at("babel"), 0);
+  EXPECT_EQ(by_name.at("CMU/01/01_01_poses/7001/1/t pose")->num_frames, 8);
+  EXPECT_EQ(d.class_names[by_name.at("CMU/01/01_01_poses/7001/1/clap")->label], "clap");
+  // The clip is the whole file's frames from its start.
+  const core::Dataset whole = Import([&] {
+    prep::ImportOptions w = o;
+    w.labels = "";
+    return w;
+  }(), dir.File("whole.h5"));
+  const core::Sequence& full = Named(whole, "CMU/01/01_01_poses");
+  const auto& clip = by_name.at("CMU/01/01_01_poses/7001/1/clap")->actors[0];
+  for (size_t k = 0; k < clip.joints.size(); ++k)
+    ASSERT_EQ(clip.joints[k], full.actors[0].joints[4 * 52 * 3 + k]);
+  // seq_ann covers the whole sequence; val.json is split 1.
+  const core::Sequence& stand = *by_name.at("KIT/3/walk_stageii/7002/0/stand");
+  EXPECT_EQ(stand.num_frames, 8);
+  EXPECT_EQ(stand.splits.at("babel"), 1);
+  std::map<std::string, std::string> reasons;
+  for (const auto& r : d.rejects) reasons[r.name] = r.reason;
+  EXPECT_EQ(reasons.at("CMU/01/01_01_poses/7001/3/jump"), "empty_segment");  // past the motion
+  EXPECT_EQ(reasons.at("7003"), "missing_input");
+  EXPECT_EQ(reasons.at("CMU/01/shape"), "not_in_babel");
+  // BABEL-60 has no clap: that clip is a reject.
+  o.babel_classes = "babel60";
+  const core::Dataset d60 = Import(o, dir.File("babel60.h5"));
+  EXPECT_EQ(d60.sequences.size(), 3u);
+  bool clap = false;
+  for (const auto& r : d60.rejects) clap = clap || (r.reason == "class_not_kept" && r.name.find("clap") != std::string::npos);
+  EXPECT_TRUE(clap);
+}
+
+TEST(Babel, TheCategoryTableAndParserErrors) {
+  ASSERT_EQ(prep::BabelActionCategories().size(), 150u);
+  EXPECT_EQ(prep::BabelActionCategories()[59], "grab person / body part");
+  EXPECT_EQ(prep::BabelActionCategories()[119], "slide");
+  auto error = [](const std::string& text) {
+    try {
+      prep::ParseBabelJson(text, "train.json", 0);
+    } catch (const core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error("[1]").find("train.json: expected an object of entries"), std::string::npos);
+  EXPECT_NE(error("{\"1\": {\"dur\": 1}}").find("['1']['feat_p']: missing"), std::string::npos);
+  EXPECT_NE(error("{\"1\": {\"feat_p\": \"a.npz\", \"dur\": -1}}").find("['dur']: expected a time"),
+            std::string::npos);
+  EXPECT_NE(error("{\"1\": {\"feat_p\": \"a.npz\", \"dur\": 1, \"frame_ann\": {\"labels\": "
+                  "[{\"act_cat\": [\"walk\"], \"start_t\": 0.5, \"end_t\": 0.2}]}}}")
+                .find("end_t 0.2"),
+            std::string::npos);
+  EXPECT_NE(error("{\"1\": {\"feat_p\": \"a.npz\", \"dur\": 1, \"seq_ann\": {\"labels\": "
+                  "[{\"act_cat\": \"walk\"}]}}}")
+                .find("['act_cat']: expected a list"),
+            std::string::npos);
+  EXPECT_NE(error("{").find("not JSON"), std::string::npos);
 }
 
 TEST(HumanAct12Import, DetectsTheCameraFrameAndReproducesJoints3D) {
