@@ -22,7 +22,7 @@ target_link_libraries(dataset_read_bench PRIVATE dsag_formats benchmark::benchma
 # Refinement frames/s per core and thread scaling; `refine_bench --quality`
 # prints the raw / savgol / one-euro / ceres table (refine/).
 add_executable(refine_bench refine_bench.cc)
-target_link_libraries(refine_bench PRIVATE dsag_refine dsag_prep benchmark::benchmark)
+target_link_libraries(refine_bench PRIVATE dsag_refine dsag_prep dsag_synth benchmark::benchmark)
 
 # Classifier features / training throughput (classifier/);
 # bench/classifier_vs_pytorch.sh runs it beside PyTorch eager.

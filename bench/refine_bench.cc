@@ -12,7 +12,7 @@
 //     the truth on the observed frames (refine/evaluation.h), the error on the
 //     filled gap frames, and frames/s.
 //   refine_bench --quality --synth [--classes C] [--per-class K] [--seed S] ...
-//     The same table on the `dsag synth` corpus (prep/synth.h) with its
+//     The same table on the `dsag synth` corpus (synth/corpus.h) with its
 //     default noise model: every actor's detections, associated by the
 //     generator's own person ids (no tracking error), brought from the camera
 //     into the world frame, against the corpus truth.
@@ -29,7 +29,7 @@
 #include "core/rotation.h"
 #include "core/skeleton.h"
 #include "formats/config.h"
-#include "prep/synth.h"
+#include "synth/corpus.h"
 #include "refine/evaluation.h"
 #include "refine/refiner.h"
 #include "refine/synthetic.h"
@@ -131,16 +131,16 @@ struct EvalTrack {
 
 // Actor tracks of the synth corpus, in the world frame of its truth.
 std::vector<EvalTrack> SynthTracks(int classes, int per_class, int seed) {
-  dsag::prep::SynthOptions options;
+  dsag::synth::SynthOptions options;
   options.corpus.classes = classes;
   options.corpus.per_class = per_class;
   options.corpus.seed = seed;
-  const auto catalogue = dsag::prep::MakeSynthClasses(classes);
+  const auto catalogue = dsag::synth::MakeSynthClasses(classes);
   const auto& s52 = dsag::core::Smplh52FromSmplx55();
   const int J = 52;
   std::vector<EvalTrack> out;
-  for (const auto& plan : dsag::prep::PlanSynthCorpus(options, catalogue)) {
-    const dsag::prep::SynthSequence seq = dsag::prep::MakeSynthSequence(options, catalogue, plan);
+  for (const auto& plan : dsag::synth::PlanSynthCorpus(options, catalogue)) {
+    const dsag::synth::SynthSequence seq = dsag::synth::MakeSynthSequence(options, catalogue, plan);
     const auto& obs = seq.observation;
     const double* Rcw = obs.camera.camera_from_world.data();
     const double* c = obs.camera.position.data();
@@ -240,7 +240,7 @@ int Quality(int argc, char** argv) {
     for (const auto& t : corpus) total += static_cast<int64_t>(t.truth.valid.size());
     std::printf(
         "corpus: dsag synth, %d classes x %d sequences, seed %u: %zu actor tracks, %lld "
-        "frames; default noise model (prep/synth_corruption.h)\n\n",
+        "frames; default noise model (synth/corruption.h)\n\n",
         classes, per_class, seed, corpus.size(), static_cast<long long>(total));
   } else {
     SyntheticTrackOptions so;

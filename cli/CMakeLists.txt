@@ -14,7 +14,7 @@ target_link_libraries(dsag PRIVATE dsag_compile_options)
 add_executable(dsag-core main.cc inspect.cc topology.cc validate.cc synth.cc refine.cc metrics.cc metrics_score.cc prep.cc compare.cc export.cc import.cc)
 target_compile_definitions(dsag-core PRIVATE DSAG_CLI_ROLE=core)
 target_link_libraries(dsag-core PRIVATE
-  dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_metrics)
+  dsag_cli_common dsag_core dsag_formats dsag_prep dsag_synth dsag_refine dsag_metrics)
 
 # dsag-render: OpenCV (video and image codecs).
 add_executable(dsag-render main.cc render.cc)
@@ -29,7 +29,7 @@ if(DSAG_WITH_TORCH)
   add_executable(dsag-torch main.cc version.cc demo.cc classifier.cc generator.cc metrics.cc metrics_score.cc)
   target_compile_definitions(dsag-torch PRIVATE DSAG_CLI_ROLE=torch DSAG_WITH_TORCH=1)
   target_link_libraries(dsag-torch PRIVATE
-    dsag_cli_common dsag_core dsag_formats dsag_prep dsag_refine dsag_classifier dsag_metrics
+    dsag_cli_common dsag_core dsag_formats dsag_prep dsag_synth dsag_refine dsag_classifier dsag_metrics
     dsag_model dsag_render)
   # `metrics score` runs in dsag-torch (the classifier); the others route it there.
   target_compile_definitions(dsag PRIVATE DSAG_TORCH_COMPANION=1)

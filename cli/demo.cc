@@ -1,7 +1,7 @@
 // dsag demo: the whole chain on the built-in synthetic corpus, in minutes on
 // a laptop CPU. Each step calls one library; the command only sequences them
 // and writes DIR/report.json:
-//   1 synth corpus (ExPose or VIBE layout) + truth.h5      prep/synth.h
+//   1 synth corpus (ExPose or VIBE layout) + truth.h5      synth/corpus.h
 //   2 validate truth.h5                                     formats/dataset.h
 //   3 summary per class and split                           formats/dataset_summary.h
 //   4 prep: the corpus's estimator files -> tracked,         prep/pipeline.h
@@ -42,7 +42,7 @@
 #include "prep/compare.h"
 #include "prep/default_config.h"
 #include "prep/pipeline.h"
-#include "prep/synth.h"
+#include "synth/corpus.h"
 #include "model/builtin_configs.h"
 #include "model/dsag_train.h"
 #include "render/renderer.h"
@@ -223,7 +223,7 @@ int RunDemo(int argc, char** argv) {
   CommonOptions common;
   bool json = false;
   std::string out = "demo-out", format = "expose";
-  prep::SynthOptions synth;
+  synth::SynthOptions synth;
   synth.corpus.classes = 8;
   synth.corpus.per_class = 6;
   bool force = false, quick = false;
@@ -262,7 +262,7 @@ int RunDemo(int argc, char** argv) {
     auto t = Clock::now();
     spdlog::info("[1/{}] synth: {} classes x {} sequences, {} layout", steps, synth.corpus.classes,
                  synth.corpus.per_class, format);
-    const auto s = prep::WriteSynthCorpus(synth, prep::ParseSynthFormat(format),
+    const auto s = synth::WriteSynthCorpus(synth, synth::ParseSynthFormat(format),
                                           (dir / "corpus").string(), /*force=*/true,
                                           core::MakeProvenance("synth", CommandLine(argc, argv)));
     report["synth"] = {{"sequences", s.sequences},   {"frames", s.frames},

@@ -1,12 +1,12 @@
 // dsag synth: the procedural NTU-style corpus in ExPose or VIBE file layouts
-// plus its clean truth (prep/synth.h does the work).
+// plus its clean truth (synth/corpus.h does the work).
 #include <chrono>
 
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/output_guard.h"
 #include "core/version.h"
-#include "prep/synth.h"
+#include "synth/corpus.h"
 
 namespace dsag::cli {
 
@@ -16,7 +16,7 @@ int RunSynth(int argc, char** argv) {
   CommonOptions common;
   std::string out, format, config, joblib_variant;
   // The help shows the real defaults; a flag overrides the config only when given.
-  const prep::SynthCorpusOptions defaults;
+  const synth::SynthCorpusOptions defaults;
   int classes = defaults.classes, per_class = defaults.per_class, seed = defaults.seed;
   bool force = false;
   AddCommonOptions(&app, &common);
@@ -41,17 +41,17 @@ int RunSynth(int argc, char** argv) {
     Runtime runtime(common);
     const OutputGuard guard({{out, "--out", /*folder=*/true}}, {{config, "--config"}});
     // Defaults, then the config file, then flags given on the command line.
-    prep::SynthOptions options;
+    synth::SynthOptions options;
     formats::ConfigBinder binder;
-    prep::BindSynthOptions(&options, &binder);
+    synth::BindSynthOptions(&options, &binder);
     if (!config.empty()) binder.LoadFile(config);
     if (app.count("--classes")) options.corpus.classes = classes;
     if (app.count("--per-class")) options.corpus.per_class = per_class;
     if (app.count("--seed")) options.corpus.seed = seed;
     if (app.count("--joblib-variant")) options.joblib_variant = joblib_variant;
     const auto start = std::chrono::steady_clock::now();
-    const prep::SynthSummary s = prep::WriteSynthCorpus(
-        options, prep::ParseSynthFormat(format), out, force,
+    const synth::SynthSummary s = synth::WriteSynthCorpus(
+        options, synth::ParseSynthFormat(format), out, force,
         core::MakeProvenance("synth", CommandLine(argc, argv), binder.Dump()));
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -1,5 +1,6 @@
-# prep/: estimator adapters, tracking, filters, the prep pipeline and the
-# synth corpus (its generator, corruption model and ExPose/VIBE writers).
+# prep/: estimator and dataset adapters (ExPose, VIBE, the dsag import
+# sources), tracking, filters, the prep pipeline, shard/merge, exporters.
+# The synthetic corpus that writes estimator files lives in synth/.
 
 # The built-in prep config is configs/ntu_xpose.yaml, compiled in.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
@@ -10,12 +11,6 @@ configure_file(default_config.cc.in ${CMAKE_CURRENT_BINARY_DIR}/default_config.c
 dsag_library(prep
   SOURCES
     file_output.cc
-    synth.cc
-    synth_actions.cc
-    synth_corruption.cc
-    synth_landmarks.cc
-    expose_writer.cc
-    vibe_writer.cc
     observation.cc
     expose_reader.cc
     vibe_reader.cc
@@ -25,6 +20,7 @@ dsag_library(prep
     filters.cc
     ntu.cc
     pipeline.cc
+    pipeline_video.cc
     compare.cc
     export.cc
     ntu_skeleton.cc

@@ -1,5 +1,5 @@
 // Reads ExPose's per-detection `*_params.npz` files (PROTOCOL.md §2;
-// prep/expose_writer.h documents the layout and the camera) into the common
+// synth/expose_writer.h documents the layout and the camera) into the common
 // Detection form of prep/observation.h.
 //
 // Rotations: full_pose (55,3,3) rows [0..21, 25..54] (the jaw and eyes are

@@ -243,11 +243,13 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
     for (core::Sequence& s : item.sequences) {
       s.num_frames = ResampledFrames(s.num_frames, s.fps, options.fps);
       if (NeedsResampling(s.fps, options.fps)) s.fps = options.fps;
+      // Only the metadata stays: release the frames (clear() would keep
+      // their capacity, and memory would grow with the corpus).
       for (core::ActorMotion& a : s.actors) {
-        a.rotations_6d.clear();
-        a.root.clear();
-        a.joints.clear();
-        a.valid.clear();
+        a.rotations_6d = {};
+        a.root = {};
+        a.joints = {};
+        a.valid = {};
       }
     }
     metadata[static_cast<size_t>(i)] = std::move(item.sequences);

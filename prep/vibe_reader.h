@@ -1,4 +1,4 @@
-// Reads VIBE's vibe_output.pkl (PROTOCOL.md §2; prep/vibe_writer.h documents
+// Reads VIBE's vibe_output.pkl (PROTOCOL.md §2; synth/vibe_writer.h documents
 // the layout and the camera) into the common Detection form of
 // prep/observation.h.
 //

@@ -14,5 +14,5 @@ endforeach()
 
 # The help test compares `--help` with the option structs' defaults.
 if(TARGET cli_help_test)
-  target_link_libraries(cli_help_test PRIVATE dsag_prep dsag_metrics)
+  target_link_libraries(cli_help_test PRIVATE dsag_prep dsag_synth dsag_metrics)
 endif()

@@ -10,7 +10,7 @@
 #include "metrics/frechet.h"
 #include "metrics/mmd.h"
 #include "metrics/score.h"
-#include "prep/synth.h"
+#include "synth/corpus.h"
 #include "tests/cli/run_dsag.h"
 
 namespace dsag::testing {
@@ -74,7 +74,7 @@ std::string Num(double v) {
 }
 
 TEST(HelpTest, ShownDefaultsAreTheOptionStructsDefaults) {
-  const prep::SynthCorpusOptions corpus;
+  const synth::SynthCorpusOptions corpus;
   const auto synth = ParseHelp({"synth"});
   EXPECT_EQ(synth.at("--classes").default_value, std::to_string(corpus.classes));
   EXPECT_EQ(synth.at("--per-class").default_value, std::to_string(corpus.per_class));

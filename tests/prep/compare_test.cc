@@ -8,18 +8,18 @@
 
 #include "core/error.h"
 #include "formats/dataset.h"
-#include "prep/synth.h"
+#include "synth/corpus.h"
 #include "tests/support/test_files.h"
 
 namespace dsag::prep {
 namespace {
 
 core::Dataset Truth() {
-  SynthOptions o;
+  synth::SynthOptions o;
   o.corpus.classes = 20;
   o.corpus.per_class = 1;
   o.corpus.max_frames = 60;
-  core::Dataset d = MakeSynthTruth(o);
+  core::Dataset d = synth::MakeSynthTruth(o);
   d.provenance.source = "synth";
   return d;
 }

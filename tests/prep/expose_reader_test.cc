@@ -17,9 +17,9 @@
 #include "core/rotation.h"
 #include "formats/npy.h"
 #include "formats/zip.h"
-#include "prep/expose_writer.h"
-#include "prep/synth.h"
-#include "tests/prep/synth_detections.h"
+#include "synth/expose_writer.h"
+#include "synth/corpus.h"
+#include "tests/synth/detections.h"
 #include "tests/support/test_files.h"
 
 namespace dsag::prep {
@@ -421,11 +421,11 @@ TEST(ExposeVideoTest, FilesDirectlyInTheFolderAreReadAndDigitsInTheExtensionIgno
 }
 
 TEST(ExposeRoundTripTest, SynthWriterOutputReadsBackToTheTruthOfEveryDetection) {
-  const SynthSequence s = TwoPersonSequence();
-  const SynthObservation& obs = s.observation;
+  const synth::SynthSequence s = TwoPersonSequence();
+  const synth::SynthObservation& obs = s.observation;
   ASSERT_GT(obs.people.size(), 1u);
   TempDir dir;
-  WriteExposeVideo(dir.path(), s.row.name, obs, ExposeWriterOptions());
+  synth::WriteExposeVideo(dir.path(), s.row.name, obs, synth::ExposeWriterOptions());
   ExposeReadOptions options;
   options.camera.focal_px = obs.camera.focal_px;
   options.camera.image_width = obs.camera.image_width;
@@ -436,7 +436,7 @@ TEST(ExposeRoundTripTest, SynthWriterOutputReadsBackToTheTruthOfEveryDetection) 
   ASSERT_EQ(v.detections.size(), obs.detections.size());
   double worst_rot = 0, worst_root = 0, worst_joint = 0, worst_box = 0;
   for (size_t i = 0; i < obs.detections.size(); ++i) {
-    const SynthDetection& t = obs.detections[i];
+    const synth::SynthDetection& t = obs.detections[i];
     const Detection& d = v.detections[i];
     ASSERT_EQ(d.frame, t.frame) << i;
     for (int k = 0; k < 52; ++k) {
@@ -471,9 +471,9 @@ TEST(ExposeRoundTripTest, SynthWriterOutputReadsBackToTheTruthOfEveryDetection) 
 }
 
 TEST(ExposeRoundTripTest, SameResultWithOneThread) {
-  const SynthSequence s = TwoPersonSequence();
+  const synth::SynthSequence s = TwoPersonSequence();
   TempDir dir;
-  WriteExposeVideo(dir.path(), s.row.name, s.observation, ExposeWriterOptions());
+  synth::WriteExposeVideo(dir.path(), s.row.name, s.observation, synth::ExposeWriterOptions());
   const VideoObservations a = ReadExposeVideo(dir.path(), s.row.name, ExposeReadOptions());
   VideoObservations b;
   {

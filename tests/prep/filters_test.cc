@@ -17,8 +17,8 @@
 #include "core/rest_template.h"
 #include "core/rotation.h"
 #include "core/skeleton.h"
-#include "prep/synth.h"
-#include "tests/prep/synth_detections.h"
+#include "synth/corpus.h"
+#include "tests/synth/detections.h"
 
 namespace dsag::prep {
 namespace {
@@ -216,9 +216,9 @@ TEST(OutlierTest, FlagsAJumpAwayAndBackButNotSmoothMotionOrItsNeighbours) {
 // ---------------------------------------------------------------------------
 
 struct Corpus {
-  SynthOptions options;
-  std::vector<SynthClass> classes;
-  std::vector<SynthSequencePlan> plans;
+  synth::SynthOptions options;
+  std::vector<synth::SynthClass> classes;
+  std::vector<synth::SynthSequencePlan> plans;
 };
 
 Corpus MakeCorpus(int per_class, int seed) {
@@ -226,8 +226,8 @@ Corpus MakeCorpus(int per_class, int seed) {
   c.options.corpus.classes = 20;
   c.options.corpus.per_class = per_class;
   c.options.corpus.seed = seed;
-  c.classes = MakeSynthClasses(c.options.corpus.classes);
-  c.plans = PlanSynthCorpus(c.options, c.classes);
+  c.classes = synth::MakeSynthClasses(c.options.corpus.classes);
+  c.plans = synth::PlanSynthCorpus(c.options, c.classes);
   return c;
 }
 
@@ -236,7 +236,7 @@ Corpus MakeCorpus(int per_class, int seed) {
 // the direction from the true pelvis to the camera, median over frames. It
 // differs from |view_angle_deg| by the camera's elevation and the actor's
 // offset from the stage centre.
-double ManifestFacingAngleDeg(const SynthSequence& s) {
+double ManifestFacingAngleDeg(const synth::SynthSequence& s) {
   const auto& c = s.row.camera_position;
   const double facing =
       (s.row.view_angle_deg + std::atan2(c[0], c[2]) * 180.0 / M_PI) * M_PI / 180.0;
@@ -257,10 +257,10 @@ TEST(FacingAngleSynthTest, MatchesTheManifestViewAngleOfSinglePersonSequences) {
   const Corpus c = MakeCorpus(12, 1);
   int n = 0, side = 0;
   double sum_err = 0.0, max_err = 0.0, max_plain = 0.0;
-  for (const SynthSequencePlan& plan : c.plans) {
-    const SynthClass& k = c.classes[plan.label];
-    if (k.num_actors != 1 || k.motion == SynthMotion::kTurn) continue;  // Turning: no one facing.
-    const SynthSequence s = MakeSynthSequence(c.options, c.classes, plan);
+  for (const synth::SynthSequencePlan& plan : c.plans) {
+    const synth::SynthClass& k = c.classes[plan.label];
+    if (k.num_actors != 1 || k.motion == synth::SynthMotion::kTurn) continue;  // Turning: no one facing.
+    const synth::SynthSequence s = synth::MakeSynthSequence(c.options, c.classes, plan);
     const SynthVideo sv = VideoFromSynth(s.observation, plan.name);
     const core::ActorMotion m = ActorMotionFromSynth(s.observation, sv, 0);
     const double measured = FacingAngleDeg(Smplh52(), m);
@@ -308,9 +308,9 @@ TEST(PairFacingAngleSynthTest, FindsTheSideViewsOfTwoPersonScenes) {
   // or more from the camera, whatever the actors' own facing.
   const Corpus c = MakeCorpus(12, 3);
   int n = 0, agree = 0;
-  for (const SynthSequencePlan& plan : c.plans) {
+  for (const synth::SynthSequencePlan& plan : c.plans) {
     if (c.classes[plan.label].num_actors != 2) continue;
-    const SynthSequence s = MakeSynthSequence(c.options, c.classes, plan);
+    const synth::SynthSequence s = synth::MakeSynthSequence(c.options, c.classes, plan);
     const SynthVideo sv = VideoFromSynth(s.observation, plan.name);
     const double measured =
         PairFacingAngleDeg(Smplh52(), ActorMotionFromSynth(s.observation, sv, 0),
@@ -328,9 +328,9 @@ TEST(MinActorDistanceSynthTest, SeparatesContactFromNoContactClasses) {
   const Corpus c = MakeCorpus(12, 2);
   int contact = 0, apart = 0;
   double max_contact = 0.0, min_apart = 1e30, max_error = 0.0;
-  for (const SynthSequencePlan& plan : c.plans) {
+  for (const synth::SynthSequencePlan& plan : c.plans) {
     if (c.classes[plan.label].num_actors != 2) continue;
-    const SynthSequence s = MakeSynthSequence(c.options, c.classes, plan);
+    const synth::SynthSequence s = synth::MakeSynthSequence(c.options, c.classes, plan);
     // The clean truth (world frame) gives the manifest's value exactly.
     const double truth = MinActorDistanceM(s.truth.actors[0], s.truth.actors[1], 52, 0.0);
     EXPECT_NEAR(truth, s.row.min_actor_distance_m, 1e-4) << plan.name;
@@ -367,8 +367,8 @@ void ScoreOutliers(double outlier_rate, int seed) {
   c.options.corruption.outlier_rate = outlier_rate;
   const OutlierOptions o;
   int64_t planted = 0, flagged = 0, hits = 0, frames = 0;
-  for (const SynthSequencePlan& plan : c.plans) {
-    const SynthSequence s = MakeSynthSequence(c.options, c.classes, plan);
+  for (const synth::SynthSequencePlan& plan : c.plans) {
+    const synth::SynthSequence s = synth::MakeSynthSequence(c.options, c.classes, plan);
     const SynthVideo sv = VideoFromSynth(s.observation, plan.name);
     for (int p = 0; p < s.row.actors; ++p) {
       const core::ActorMotion m = ActorMotionFromSynth(s.observation, sv, p);
@@ -412,12 +412,12 @@ TEST(OutlierSynthTest, FractionPerSequenceIsCloseToThePlantedOne) {
   Corpus c = MakeCorpus(3, 6);
   c.options.corruption.outlier_rate = 0.03;
   int checked = 0;
-  for (const SynthSequencePlan& plan : c.plans) {
-    const SynthSequence s = MakeSynthSequence(c.options, c.classes, plan);
+  for (const synth::SynthSequencePlan& plan : c.plans) {
+    const synth::SynthSequence s = synth::MakeSynthSequence(c.options, c.classes, plan);
     const SynthVideo sv = VideoFromSynth(s.observation, plan.name);
     const core::ActorMotion m = ActorMotionFromSynth(s.observation, sv, 0);
     int planted = 0;
-    for (const SynthDefect& d : s.observation.defects)
+    for (const synth::SynthDefect& d : s.observation.defects)
       planted += d.kind == "outlier" && d.person == 0;
     const double expected = static_cast<double>(planted) / ObservedFrames(m);
     // Within two frames' worth of the planted fraction.

@@ -15,7 +15,7 @@
 #include "formats/npy.h"
 #include "prep/compare.h"
 #include "prep/default_config.h"
-#include "prep/synth.h"
+#include "synth/corpus.h"
 #include "tests/support/test_files.h"
 
 namespace dsag::prep {
@@ -25,8 +25,8 @@ namespace fs = std::filesystem;
 
 // Every class of the default 20 (six two-person, two of them with contact),
 // one short sequence each.
-SynthOptions SmallCorpus() {
-  SynthOptions o;
+synth::SynthOptions SmallCorpus() {
+  synth::SynthOptions o;
   o.corpus.classes = 20;
   o.corpus.per_class = 1;
   o.corpus.seed = 3;
@@ -68,7 +68,7 @@ class PrepPipelineTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
     for (const char* format : {"expose", "vibe"})
-      WriteSynthCorpus(SmallCorpus(), ParseSynthFormat(format), dir_->File(format), false,
+      synth::WriteSynthCorpus(SmallCorpus(), synth::ParseSynthFormat(format), dir_->File(format), false,
                        FixedProvenance("synth"));
   }
   static void TearDownTestSuite() {

@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "core/error.h"
-#include "prep/synth.h"
-#include "tests/prep/synth_detections.h"
+#include "synth/corpus.h"
+#include "tests/synth/detections.h"
 
 namespace dsag::prep {
 namespace {
@@ -278,8 +278,8 @@ TEST(TrackTest, BadDetectionsThrowInputErrorNamingTheField) {
 // The synth corpus.
 // ---------------------------------------------------------------------------
 
-SynthOptions CorpusOptions() {
-  SynthOptions o;
+synth::SynthOptions CorpusOptions() {
+  synth::SynthOptions o;
   o.corpus.classes = 20;  // Includes the six two-person classes.
   o.corpus.per_class = 12;
   o.corpus.seed = 5;
@@ -298,14 +298,14 @@ struct CorpusScore {
 };
 
 TEST(TrackSynthTest, SelectsTheActorsOfEverySequenceFrameByFrame) {
-  const SynthOptions options = CorpusOptions();
-  const auto classes = MakeSynthClasses(options.corpus.classes);
-  const auto plans = PlanSynthCorpus(options, classes);
+  const synth::SynthOptions options = CorpusOptions();
+  const auto classes = synth::MakeSynthClasses(options.corpus.classes);
+  const auto plans = synth::PlanSynthCorpus(options, classes);
   const TrackerOptions o;
   CorpusScore score;
-  for (const SynthSequencePlan& plan : plans) {
-    const SynthSequence s = MakeSynthSequence(options, classes, plan);
-    const SynthObservation& obs = s.observation;
+  for (const synth::SynthSequencePlan& plan : plans) {
+    const synth::SynthSequence s = synth::MakeSynthSequence(options, classes, plan);
+    const synth::SynthObservation& obs = s.observation;
     const SynthVideo sv = VideoFromSynth(obs, plan.name);
     const int A = s.row.actors;
     ++score.sequences;
@@ -313,7 +313,7 @@ TEST(TrackSynthTest, SelectsTheActorsOfEverySequenceFrameByFrame) {
     score.with_bystander += static_cast<int>(obs.people.size()) > A;
     score.with_gap +=
         std::any_of(obs.defects.begin(), obs.defects.end(),
-                    [&](const SynthDefect& d) { return d.kind == "gap" && d.person < A; });
+                    [&](const synth::SynthDefect& d) { return d.kind == "gap" && d.person < A; });
 
     const std::vector<Track> tracks = TrackDetections(sv.video, o);
     ExpectWellFormed(tracks, sv.video);
@@ -382,11 +382,11 @@ TEST(TrackSynthTest, SelectsTheActorsOfEverySequenceFrameByFrame) {
 
 // Fraction of the actors' detections that land in their own actor track
 // (the track's majority person), over a corpus.
-double ActorCoverage(const SynthOptions& options, const TrackerOptions& o) {
-  const auto classes = MakeSynthClasses(options.corpus.classes);
+double ActorCoverage(const synth::SynthOptions& options, const TrackerOptions& o) {
+  const auto classes = synth::MakeSynthClasses(options.corpus.classes);
   int64_t total = 0, correct = 0;
-  for (const SynthSequencePlan& plan : PlanSynthCorpus(options, classes)) {
-    const SynthSequence s = MakeSynthSequence(options, classes, plan);
+  for (const synth::SynthSequencePlan& plan : synth::PlanSynthCorpus(options, classes)) {
+    const synth::SynthSequence s = synth::MakeSynthSequence(options, classes, plan);
     const SynthVideo sv = VideoFromSynth(s.observation, plan.name);
     const int A = s.row.actors;
     const std::vector<Track> tracks = TrackDetections(sv.video, o);
@@ -406,7 +406,7 @@ double ActorCoverage(const SynthOptions& options, const TrackerOptions& o) {
 TEST(TrackSynthTest, StitchingRejoinsTracksThatEndedInAGap) {
   // With tracks ending after 5 unseen frames, every planted gap (3..15
   // frames) splits an actor; stitching puts the pieces back together.
-  SynthOptions options = CorpusOptions();
+  synth::SynthOptions options = CorpusOptions();
   options.corpus.per_class = 4;
   TrackerOptions o;
   o.max_gap_frames = 5;
@@ -420,15 +420,15 @@ TEST(TrackSynthTest, StitchingRejoinsTracksThatEndedInAGap) {
 }
 
 TEST(TrackSynthTest, ResultDoesNotDependOnTheDetectorOrderWithinAFrame) {
-  const SynthOptions options = CorpusOptions();
-  const auto classes = MakeSynthClasses(options.corpus.classes);
-  const auto plans = PlanSynthCorpus(options, classes);
+  const synth::SynthOptions options = CorpusOptions();
+  const auto classes = synth::MakeSynthClasses(options.corpus.classes);
+  const auto plans = synth::PlanSynthCorpus(options, classes);
   const TrackerOptions o;
   std::mt19937 rng(11);
   int compared = 0;
   for (size_t k = 0; k < plans.size(); k += 11) {
-    const SynthSequence s = MakeSynthSequence(options, classes, plans[k]);
-    SynthObservation shuffled = s.observation;
+    const synth::SynthSequence s = synth::MakeSynthSequence(options, classes, plans[k]);
+    synth::SynthObservation shuffled = s.observation;
     for (size_t b = 0; b < shuffled.detections.size();) {
       size_t e = b;
       while (e < shuffled.detections.size() &&
@@ -438,7 +438,7 @@ TEST(TrackSynthTest, ResultDoesNotDependOnTheDetectorOrderWithinAFrame) {
       b = e;
     }
     // Tracks as sets of (frame, person): the same whatever the order.
-    auto content = [](const SynthObservation& obs) {
+    auto content = [](const synth::SynthObservation& obs) {
       const SynthVideo sv = VideoFromSynth(obs, "v");
       std::set<std::vector<std::pair<int, int>>> out;
       for (const Track& t : TrackDetections(sv.video, TrackerOptions())) {

@@ -18,10 +18,10 @@
 #include "formats/npy.h"
 #include "formats/pickle_reader.h"
 #include "formats/pickle_writer.h"
-#include "prep/synth.h"
-#include "prep/synth_landmarks.h"
-#include "prep/vibe_writer.h"
-#include "tests/prep/synth_detections.h"
+#include "synth/corpus.h"
+#include "synth/landmarks.h"
+#include "synth/vibe_writer.h"
+#include "tests/synth/detections.h"
 #include "tests/support/test_files.h"
 
 namespace dsag::prep {
@@ -130,17 +130,17 @@ TEST(VibeHeightTest, LimbLengthsOfTheTemplateGiveItsHeightWhateverThePose) {
 }
 
 void CheckRoundTrip(const formats::JoblibWriteOptions& joblib) {
-  const SynthSequence s = TwoPersonSequence();
-  const SynthObservation& obs = s.observation;
+  const synth::SynthSequence s = TwoPersonSequence();
+  const synth::SynthObservation& obs = s.observation;
   ASSERT_GT(obs.people.size(), 1u);
   TempDir dir;
-  VibeWriterOptions wo;
+  synth::VibeWriterOptions wo;
   wo.joblib = joblib;
   wo.min_track_frames = 1;           // Keep every detection...
   wo.new_track_after_gap = 1000000;  // ...in one track per person.
   wo.write_vertices = false;
   const std::string path = dir.path() + "/vibe_output.pkl";
-  WriteVibeVideo(path, obs, wo);
+  synth::WriteVibeVideo(path, obs, wo);
   VibeReadOptions options;
   options.camera.focal_px = obs.camera.focal_px;
   options.camera.image_width = obs.camera.image_width;
@@ -152,12 +152,12 @@ void CheckRoundTrip(const formats::JoblibWriteOptions& joblib) {
   ASSERT_EQ(v.detections.size(), obs.detections.size());
   // Track ids as the writer gives them: people by first frame, then index.
   std::map<int, int> first_frame;
-  for (const SynthDetection& d : obs.detections) first_frame.emplace(d.person, d.frame);
+  for (const synth::SynthDetection& d : obs.detections) first_frame.emplace(d.person, d.frame);
   std::vector<std::pair<int, int>> order;
   for (const auto& [person, frame] : first_frame) order.push_back({frame, person});
   std::sort(order.begin(), order.end());
-  std::map<std::pair<int, int>, const SynthDetection*> truth;  // (frame, track id).
-  for (const SynthDetection& d : obs.detections) {
+  std::map<std::pair<int, int>, const synth::SynthDetection*> truth;  // (frame, track id).
+  for (const synth::SynthDetection& d : obs.detections) {
     const int id = 1 + static_cast<int>(std::find(order.begin(), order.end(),
                                                   std::make_pair(first_frame[d.person], d.person)) -
                                         order.begin());
@@ -171,8 +171,8 @@ void CheckRoundTrip(const formats::JoblibWriteOptions& joblib) {
     prev_track = d.source_track;
     const auto it = truth.find({d.frame, d.source_track});
     ASSERT_NE(it, truth.end()) << d.frame << " " << d.source_track;
-    const SynthDetection& t = *it->second;
-    const SynthPerson& person = obs.people[t.person];
+    const synth::SynthDetection& t = *it->second;
+    const synth::SynthPerson& person = obs.people[t.person];
     for (int j = 0; j < 52; ++j) {
       for (int e = 0; e < 9; ++e) {
         const double want = j < 22 ? t.rotations[9 * j + e] : (e % 4 == 0 ? 1.0 : 0.0);
@@ -182,10 +182,10 @@ void CheckRoundTrip(const formats::JoblibWriteOptions& joblib) {
     for (int c = 0; c < 3; ++c)
       worst_root = std::max(worst_root, std::abs(d.root[c] - t.transl[c]));
     // The writer's box: the square around the projected SPIN joints, enlarged.
-    const std::vector<float> spin = SpinJoints(
+    const std::vector<float> spin = synth::SpinJoints(
         {t.joints.data(), t.global_rotations.data(), person.rest_offsets.data(), person.height_m});
     double lo[2] = {1e30, 1e30}, hi[2] = {-1e30, -1e30};
-    for (int r = 0; r < kSpinJoints; ++r) {
+    for (int r = 0; r < synth::kSpinJoints; ++r) {
       const double q[3] = {spin[3 * r] + t.transl[0], spin[3 * r + 1] + t.transl[1],
                            spin[3 * r + 2] + t.transl[2]};
       const auto px = ProjectToImage(obs.camera, q);

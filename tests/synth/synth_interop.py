@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Loads a `dsag synth` corpus with the real NumPy, joblib and h5py and checks it.
 
-    /usr/bin/python3 tests/prep/synth_interop.py CORPUS_DIR FORMAT EXACT
+    /usr/bin/python3 tests/synth/synth_interop.py CORPUS_DIR FORMAT EXACT
 
 FORMAT is expose or vibe. EXACT = 1 when the corpus was written without any
 corruption (tests/prep/synth_python_interop_test.cc passes such a config): then
@@ -148,7 +148,7 @@ def check_expose_exact(row, truth, seen):
             assert np.allclose(local[1:], R[1:], atol=2e-5), (row["name"], frame, person)
             assert np.allclose(local[0], row["Rcw"] @ R[0], atol=2e-5)
             assert np.allclose(d["jaw_pose"][0], np.eye(3))
-            # ExPose's camera back to the real one (prep/expose_writer.h).
+            # ExPose's camera back to the real one (synth/expose_writer.h).
             t, c, f = d["transl"], d["center"], float(d["focal_length_in_px"])
             pelvis = np.array([t[0] + (c[0] - W / 2) * t[2] / f,
                                t[1] + (c[1] - H / 2) * t[2] / f, t[2] * F / f])

@@ -1,5 +1,5 @@
 // The class catalogue and the clean motion of the synthetic corpus.
-#include "prep/synth_actions.h"
+#include "synth/actions.h"
 
 #include <gtest/gtest.h>
 
@@ -14,14 +14,14 @@
 #include "core/kinematics.h"
 #include "core/skeleton.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using namespace smplh52;
 
-Matrix3d RotationAt(const SynthActorMotion& m, int t, int j) {
+Matrix3d RotationAt(const synth::SynthActorMotion& m, int t, int j) {
   Matrix3d R;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
@@ -30,7 +30,7 @@ Matrix3d RotationAt(const SynthActorMotion& m, int t, int j) {
 }
 
 // World joint positions of every frame (T*52*3).
-std::vector<double> Joints(const SynthActorMotion& m) {
+std::vector<double> Joints(const synth::SynthActorMotion& m) {
   const core::Skeleton sk = core::MakeSkeleton(core::Topology::kSmplh52);
   const int T = static_cast<int>(m.root.size() / 3);
   std::vector<double> out(static_cast<size_t>(T) * kNumJoints * 3);
@@ -44,14 +44,14 @@ Vector3d JointOf(const std::vector<double>& joints, int t, int j) {
   return {joints[i], joints[i + 1], joints[i + 2]};
 }
 
-const SynthClass& ClassByMotion(const std::vector<SynthClass>& classes, SynthMotion motion) {
-  for (const SynthClass& c : classes)
+const synth::SynthClass& ClassByMotion(const std::vector<synth::SynthClass>& classes, synth::SynthMotion motion) {
+  for (const synth::SynthClass& c : classes)
     if (c.motion == motion) return c;
   throw std::runtime_error("no class with that motion");
 }
 
-SynthPerformance Performance(int frames, double yaw = 0.3) {
-  SynthPerformance p;
+synth::SynthPerformance Performance(int frames, double yaw = 0.3) {
+  synth::SynthPerformance p;
   p.num_frames = frames;
   p.stage_yaw_rad = yaw;
   p.heights_m[0] = 1.75;
@@ -60,13 +60,13 @@ SynthPerformance Performance(int frames, double yaw = 0.3) {
 }
 
 TEST(SynthClassesTest, FirstTwentyCoverEveryFamilyWithNtuIds) {
-  const std::vector<SynthClass> classes = MakeSynthClasses(20);
+  const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(20);
   ASSERT_EQ(classes.size(), 20u);
   std::set<std::string> names;
   std::set<int> ids;
-  std::set<SynthMotion> motions;
+  std::set<synth::SynthMotion> motions;
   int pairs = 0, contact = 0;
-  for (const SynthClass& c : classes) {
+  for (const synth::SynthClass& c : classes) {
     names.insert(c.name);
     ids.insert(c.source_id);
     motions.insert(c.motion);
@@ -80,22 +80,22 @@ TEST(SynthClassesTest, FirstTwentyCoverEveryFamilyWithNtuIds) {
   EXPECT_EQ(ids.size(), 20u);
   EXPECT_EQ(pairs, 6);
   EXPECT_EQ(contact, 2);
-  for (SynthMotion m :
-       {SynthMotion::kFist, SynthMotion::kPoint, SynthMotion::kCount, SynthMotion::kSpread,
-        SynthMotion::kPinch, SynthMotion::kWalkForward, SynthMotion::kWalkBack, SynthMotion::kTurn,
-        SynthMotion::kSidestep, SynthMotion::kHandshake, SynthMotion::kPush})
-    EXPECT_TRUE(motions.count(m)) << SynthMotionName(m);
+  for (synth::SynthMotion m :
+       {synth::SynthMotion::kFist, synth::SynthMotion::kPoint, synth::SynthMotion::kCount, synth::SynthMotion::kSpread,
+        synth::SynthMotion::kPinch, synth::SynthMotion::kWalkForward, synth::SynthMotion::kWalkBack, synth::SynthMotion::kTurn,
+        synth::SynthMotion::kSidestep, synth::SynthMotion::kHandshake, synth::SynthMotion::kPush})
+    EXPECT_TRUE(motions.count(m)) << synth::SynthMotionName(m);
   // The two-person motions take the NTU class they imitate.
-  EXPECT_EQ(ClassByMotion(classes, SynthMotion::kHandshake).source_id, 58);
-  EXPECT_EQ(ClassByMotion(classes, SynthMotion::kApproach).source_id, 59);
-  EXPECT_EQ(ClassByMotion(classes, SynthMotion::kSideBySide).source_id, 116);
+  EXPECT_EQ(ClassByMotion(classes, synth::SynthMotion::kHandshake).source_id, 58);
+  EXPECT_EQ(ClassByMotion(classes, synth::SynthMotion::kApproach).source_id, 59);
+  EXPECT_EQ(ClassByMotion(classes, synth::SynthMotion::kSideBySide).source_id, 116);
 }
 
 TEST(SynthClassesTest, HundredTwentyClassesUseEveryNtuIdOnce) {
-  const std::vector<SynthClass> classes = MakeSynthClasses(120);
+  const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(120);
   std::set<int> ids;
   std::set<std::string> names;
-  for (const SynthClass& c : classes) {
+  for (const synth::SynthClass& c : classes) {
     ids.insert(c.source_id);
     names.insert(c.name);
     const bool pair_id = (c.source_id >= 50 && c.source_id <= 60) || c.source_id >= 106;
@@ -106,7 +106,7 @@ TEST(SynthClassesTest, HundredTwentyClassesUseEveryNtuIdOnce) {
   EXPECT_EQ(*ids.rbegin(), 120);
   EXPECT_EQ(names.size(), 120u);
   // The catalogue is a fixed function of the class index.
-  const std::vector<SynthClass> again = MakeSynthClasses(25);
+  const std::vector<synth::SynthClass> again = synth::MakeSynthClasses(25);
   for (int c = 0; c < 25; ++c) {
     EXPECT_EQ(again[c].name, classes[c].name);
     EXPECT_EQ(again[c].frequency_hz, classes[c].frequency_hz);
@@ -114,15 +114,15 @@ TEST(SynthClassesTest, HundredTwentyClassesUseEveryNtuIdOnce) {
 }
 
 TEST(SynthClassesTest, RejectsCountsOutsideOneTo120) {
-  EXPECT_THROW(MakeSynthClasses(0), core::UsageError);
-  EXPECT_THROW(MakeSynthClasses(121), core::UsageError);
+  EXPECT_THROW(synth::MakeSynthClasses(0), core::UsageError);
+  EXPECT_THROW(synth::MakeSynthClasses(121), core::UsageError);
 }
 
 TEST(SynthActionsTest, EveryRotationIsProperAndEveryActorStands) {
-  for (const SynthClass& c : MakeSynthClasses(20)) {
-    const auto actors = PerformSynthClass(c, Performance(90));
+  for (const synth::SynthClass& c : synth::MakeSynthClasses(20)) {
+    const auto actors = synth::PerformSynthClass(c, Performance(90));
     ASSERT_EQ(static_cast<int>(actors.size()), c.num_actors) << c.name;
-    for (const SynthActorMotion& m : actors) {
+    for (const synth::SynthActorMotion& m : actors) {
       ASSERT_EQ(m.rotations.size(), 90u * kNumJoints * 9);
       for (int t = 0; t < 90; t += 7)
         for (int j = 0; j < kNumJoints; ++j) {
@@ -144,11 +144,11 @@ TEST(SynthActionsTest, EveryRotationIsProperAndEveryActorStands) {
 }
 
 TEST(SynthActionsTest, FingerJointsBendAboutOneFixedAxisPerSequence) {
-  for (SynthMotion motion : {SynthMotion::kFist, SynthMotion::kCount, SynthMotion::kSpread,
-                             SynthMotion::kPinch, SynthMotion::kPoint}) {
-    const std::vector<SynthClass> classes = MakeSynthClasses(20);
-    const SynthClass& c = ClassByMotion(classes, motion);
-    const SynthActorMotion m = PerformSynthClass(c, Performance(120))[0];
+  for (synth::SynthMotion motion : {synth::SynthMotion::kFist, synth::SynthMotion::kCount, synth::SynthMotion::kSpread,
+                             synth::SynthMotion::kPinch, synth::SynthMotion::kPoint}) {
+    const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(20);
+    const synth::SynthClass& c = ClassByMotion(classes, motion);
+    const synth::SynthActorMotion m = synth::PerformSynthClass(c, Performance(120))[0];
     int moving_joints = 0;
     for (int j = kLeftHandFirst; j < kNumJoints; ++j) {
       Vector3d first_axis = Vector3d::Zero();
@@ -159,22 +159,22 @@ TEST(SynthActionsTest, FingerJointsBendAboutOneFixedAxisPerSequence) {
         // Angles are signed along one axis: compare axes up to sign.
         if (first_axis.isZero()) first_axis = aa.axis();
         EXPECT_GT(std::abs(aa.axis().dot(first_axis)), 1.0 - 1e-9)
-            << SynthMotionName(motion) << " joint " << j << " frame " << t;
+            << synth::SynthMotionName(motion) << " joint " << j << " frame " << t;
         const double signed_angle = aa.angle() * (aa.axis().dot(first_axis) > 0 ? 1 : -1);
         min_angle = std::min(min_angle, signed_angle);
         max_angle = std::max(max_angle, signed_angle);
       }
       if (max_angle - min_angle > 0.3) ++moving_joints;
     }
-    EXPECT_GE(moving_joints, 3) << SynthMotionName(motion);
+    EXPECT_GE(moving_joints, 3) << synth::SynthMotionName(motion);
   }
 }
 
 TEST(SynthActionsTest, RightHandMirrorsTheLeftWhenBothHandsAct) {
-  const std::vector<SynthClass> classes = MakeSynthClasses(20);
-  const SynthClass& c = ClassByMotion(classes, SynthMotion::kSpread);
+  const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(20);
+  const synth::SynthClass& c = ClassByMotion(classes, synth::SynthMotion::kSpread);
   ASSERT_EQ(c.side, 2);
-  const SynthActorMotion m = PerformSynthClass(c, Performance(60))[0];
+  const synth::SynthActorMotion m = synth::PerformSynthClass(c, Performance(60))[0];
   Matrix3d M = Matrix3d::Identity();
   M(0, 0) = -1;
   for (int t = 0; t < 60; t += 5)
@@ -186,17 +186,17 @@ TEST(SynthActionsTest, RightHandMirrorsTheLeftWhenBothHandsAct) {
 }
 
 TEST(SynthActionsTest, WalkingMovesAlongTheFacingDirection) {
-  const auto classes = MakeSynthClasses(20);
+  const auto classes = synth::MakeSynthClasses(20);
   const double yaw = 0.7;
   const Vector3d forward(std::sin(yaw), 0, std::cos(yaw));
-  for (SynthMotion motion : {SynthMotion::kWalkForward, SynthMotion::kWalkBack}) {
-    const SynthActorMotion m =
-        PerformSynthClass(ClassByMotion(classes, motion), Performance(120, yaw))[0];
+  for (synth::SynthMotion motion : {synth::SynthMotion::kWalkForward, synth::SynthMotion::kWalkBack}) {
+    const synth::SynthActorMotion m =
+        synth::PerformSynthClass(ClassByMotion(classes, motion), Performance(120, yaw))[0];
     const Vector3d start(m.root[0], 0, m.root[2]);
     const Vector3d end(m.root[3 * 119], 0, m.root[3 * 119 + 2]);
     const double along = (end - start).dot(forward);
     const double across = (end - start).norm() - std::abs(along);
-    if (motion == SynthMotion::kWalkForward) {
+    if (motion == synth::SynthMotion::kWalkForward) {
       EXPECT_GT(along, 1.0);
     } else {
       EXPECT_LT(along, -0.6);  // Backwards: shorter steps.
@@ -208,9 +208,9 @@ TEST(SynthActionsTest, WalkingMovesAlongTheFacingDirection) {
 }
 
 TEST(SynthActionsTest, TurnChangesTheHeadingByMoreThanNinetyDegrees) {
-  const std::vector<SynthClass> classes = MakeSynthClasses(20);
-  const SynthClass& c = ClassByMotion(classes, SynthMotion::kTurn);
-  const SynthActorMotion m = PerformSynthClass(c, Performance(120))[0];
+  const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(20);
+  const synth::SynthClass& c = ClassByMotion(classes, synth::SynthMotion::kTurn);
+  const synth::SynthActorMotion m = synth::PerformSynthClass(c, Performance(120))[0];
   const Vector3d f0 = RotationAt(m, 0, kPelvis) * Vector3d::UnitZ();
   const Vector3d f1 = RotationAt(m, 119, kPelvis) * Vector3d::UnitZ();
   EXPECT_LT(f0.dot(f1), std::cos(M_PI / 2 * 0.95));
@@ -227,12 +227,12 @@ double ClosestApproach(const std::vector<double>& a, const std::vector<int>& ja,
 }
 
 TEST(SynthActionsTest, ContactClassesTouchAndTheOthersKeepTheirDistance) {
-  const auto classes = MakeSynthClasses(20);
+  const auto classes = synth::MakeSynthClasses(20);
   std::vector<int> all(kNumJoints);
   for (int j = 0; j < kNumJoints; ++j) all[j] = j;
-  for (const SynthClass& c : classes) {
+  for (const synth::SynthClass& c : classes) {
     if (c.num_actors != 2) continue;
-    const auto actors = PerformSynthClass(c, Performance(150));
+    const auto actors = synth::PerformSynthClass(c, Performance(150));
     const double d = ClosestApproach(Joints(actors[0]), all, Joints(actors[1]), all, 150);
     if (c.contact)
       EXPECT_LT(d, 0.15) << c.name;
@@ -241,14 +241,14 @@ TEST(SynthActionsTest, ContactClassesTouchAndTheOthersKeepTheirDistance) {
   }
   // A handshake joins the right hands.
   const auto shake =
-      PerformSynthClass(ClassByMotion(classes, SynthMotion::kHandshake), Performance(150));
+      synth::PerformSynthClass(ClassByMotion(classes, synth::SynthMotion::kHandshake), Performance(150));
   EXPECT_LT(ClosestApproach(Joints(shake[0]), {kRightHandFirst + 3}, Joints(shake[1]),
                             {kRightHandFirst + 3}, 150),
             0.08);
 }
 
 TEST(SynthActionsTest, BystanderStandsWhereItIsPut) {
-  const SynthActorMotion m = PerformBystander(40, 30.0, 1.8, 2.0, -3.0, 1.0, 7);
+  const synth::SynthActorMotion m = synth::PerformBystander(40, 30.0, 1.8, 2.0, -3.0, 1.0, 7);
   for (int t = 0; t < 40; ++t) {
     EXPECT_NEAR(m.root[3 * t], 2.0, 0.05);
     EXPECT_NEAR(m.root[3 * t + 2], -3.0, 1e-9);
@@ -257,16 +257,16 @@ TEST(SynthActionsTest, BystanderStandsWhereItIsPut) {
 }
 
 TEST(SynthActionsTest, RejectsUnusablePerformances) {
-  const SynthClass c = MakeSynthClasses(1)[0];
-  SynthPerformance p = Performance(1);
-  EXPECT_THROW(PerformSynthClass(c, p), core::UsageError);
+  const synth::SynthClass c = synth::MakeSynthClasses(1)[0];
+  synth::SynthPerformance p = Performance(1);
+  EXPECT_THROW(synth::PerformSynthClass(c, p), core::UsageError);
   p = Performance(30);
   p.heights_m[0] = 0.1;
-  EXPECT_THROW(PerformSynthClass(c, p), core::UsageError);
+  EXPECT_THROW(synth::PerformSynthClass(c, p), core::UsageError);
   p = Performance(30);
   p.start_pose[0] = {1.0, 2.0};
-  EXPECT_THROW(PerformSynthClass(c, p), core::UsageError);
+  EXPECT_THROW(synth::PerformSynthClass(c, p), core::UsageError);
 }
 
 }  // namespace
-}  // namespace dsag::prep
+}  // namespace dsag::synth

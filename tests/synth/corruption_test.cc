@@ -1,6 +1,6 @@
 // The camera and the estimator-like corruption: every planted defect is where
 // the list says, and nothing else is changed.
-#include "prep/synth_corruption.h"
+#include "synth/corruption.h"
 
 #include <gtest/gtest.h>
 
@@ -21,8 +21,8 @@ using Eigen::Vector3d;
 
 constexpr double kDeg = M_PI / 180.0;
 
-SynthCorruptionOptions NoCorruption() {
-  SynthCorruptionOptions o;
+synth::SynthCorruptionOptions NoCorruption() {
+  synth::SynthCorruptionOptions o;
   o.body_rotation_sigma_deg = 0;
   o.finger_rotation_sigma_deg = 0;
   o.finger_twist_probability = 0;
@@ -36,20 +36,20 @@ SynthCorruptionOptions NoCorruption() {
   return o;
 }
 
-std::vector<SynthActorMotion> Actors(SynthMotion motion, int frames = 100) {
-  for (const SynthClass& c : MakeSynthClasses(20)) {
+std::vector<synth::SynthActorMotion> Actors(synth::SynthMotion motion, int frames = 100) {
+  for (const synth::SynthClass& c : synth::MakeSynthClasses(20)) {
     if (c.motion != motion) continue;
-    SynthPerformance p;
+    synth::SynthPerformance p;
     p.num_frames = frames;
     p.stage_yaw_rad = 0.2;
-    return PerformSynthClass(c, p);
+    return synth::PerformSynthClass(c, p);
   }
   throw std::runtime_error("no such class");
 }
 
-SynthCamera Camera() {
-  SynthCameraOptions options;
-  SynthCamera cam = MakeSynthCamera(45.0, 3.5, 1.2, options);
+synth::SynthCamera Camera() {
+  synth::SynthCameraOptions options;
+  synth::SynthCamera cam = synth::MakeSynthCamera(45.0, 3.5, 1.2, options);
   cam.view_angle_deg = -45.0;
   return cam;
 }
@@ -65,14 +65,14 @@ Matrix3d M3(const float* r) {
   return m;
 }
 
-Matrix3d Truth(const SynthActorMotion& m, int t, int j) {
+Matrix3d Truth(const synth::SynthActorMotion& m, int t, int j) {
   return M3(&m.rotations[(static_cast<size_t>(t) * 52 + j) * 9]);
 }
 
 // Detections of person p by frame.
-std::map<int, const SynthDetection*> ByFrame(const SynthObservation& obs, int person) {
-  std::map<int, const SynthDetection*> out;
-  for (const SynthDetection& d : obs.detections)
+std::map<int, const synth::SynthDetection*> ByFrame(const synth::SynthObservation& obs, int person) {
+  std::map<int, const synth::SynthDetection*> out;
+  for (const synth::SynthDetection& d : obs.detections)
     if (d.person == person) out[d.frame] = &d;
   return out;
 }
@@ -82,7 +82,7 @@ double Angle(const Matrix3d& a, const Matrix3d& b) {
 }
 
 TEST(SynthCameraTest, LooksAtTheStageWithOpenCvAxes) {
-  const SynthCamera cam = Camera();
+  const synth::SynthCamera cam = Camera();
   const Matrix3d R = M3(cam.camera_from_world.data());
   EXPECT_NEAR((R * R.transpose() - Matrix3d::Identity()).norm(), 0, 1e-12);
   EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
@@ -100,19 +100,19 @@ TEST(SynthCameraTest, LooksAtTheStageWithOpenCvAxes) {
 }
 
 TEST(SynthCorruptionTest, WithoutCorruptionEstimatesAreTheTruthInCameraAxes) {
-  const auto actors = Actors(SynthMotion::kHandshake, 60);
-  const SynthCamera cam = Camera();
-  const SynthObservation obs = ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 1);
+  const auto actors = Actors(synth::SynthMotion::kHandshake, 60);
+  const synth::SynthCamera cam = Camera();
+  const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 1);
   ASSERT_EQ(obs.detections.size(), 120u);
   EXPECT_TRUE(obs.defects.empty());
   ASSERT_EQ(obs.people.size(), 2u);
   const Matrix3d Rcw = M3(cam.camera_from_world.data());
   const Vector3d C(cam.position[0], cam.position[1], cam.position[2]);
-  for (const SynthDetection& d : obs.detections) {
-    const SynthActorMotion& m = actors[d.person];
+  for (const synth::SynthDetection& d : obs.detections) {
+    const synth::SynthActorMotion& m = actors[d.person];
     EXPECT_NEAR((M3(&d.rotations[0]) - Rcw * Truth(m, d.frame, 0)).norm(), 0, 1e-5);
     for (int j = 1; j < 52; ++j) {
-      const int x = SmplxFromSmplh52(j);
+      const int x = synth::SmplxFromSmplh52(j);
       EXPECT_NEAR((M3(&d.rotations[9 * x]) - Truth(m, d.frame, j)).norm(), 0, 1e-5);
     }
     for (int x : {22, 23, 24})
@@ -128,15 +128,15 @@ TEST(SynthCorruptionTest, WithoutCorruptionEstimatesAreTheTruthInCameraAxes) {
 }
 
 TEST(SynthCorruptionTest, GapsRemoveExactlyTheListedFrames) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.gap_probability = 1.0;
   o.gap_max_count = 2;
-  const auto actors = Actors(SynthMotion::kWalkForward, 120);
+  const auto actors = Actors(synth::SynthMotion::kWalkForward, 120);
   for (uint64_t seed = 0; seed < 5; ++seed) {
-    const SynthObservation obs = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, seed);
+    const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, seed);
     std::set<int> missing;
     int gaps = 0;
-    for (const SynthDefect& d : obs.defects) {
+    for (const synth::SynthDefect& d : obs.defects) {
       ASSERT_EQ(d.kind, "gap");
       ++gaps;
       EXPECT_GE(d.last_frame - d.first_frame + 1, o.gap_min_frames);
@@ -152,12 +152,12 @@ TEST(SynthCorruptionTest, GapsRemoveExactlyTheListedFrames) {
 }
 
 TEST(SynthCorruptionTest, OutliersAreListedAndFarOff) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.outlier_rate = 0.1;
-  const auto actors = Actors(SynthMotion::kSquat, 200);
-  const SynthObservation obs = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 3);
+  const auto actors = Actors(synth::SynthMotion::kSquat, 200);
+  const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 3);
   std::set<int> listed;
-  for (const SynthDefect& d : obs.defects) {
+  for (const synth::SynthDefect& d : obs.defects) {
     ASSERT_EQ(d.kind, "outlier");
     listed.insert(d.first_frame);
   }
@@ -176,12 +176,12 @@ TEST(SynthCorruptionTest, OutliersAreListedAndFarOff) {
 }
 
 TEST(SynthCorruptionTest, HandSwapsExchangeTheMirroredFingersOfTheListedFrames) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.hand_swap_probability = 1.0;
-  const auto actors = Actors(SynthMotion::kPinch, 120);  // Only the right hand pinches.
-  const SynthObservation obs = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 5);
+  const auto actors = Actors(synth::SynthMotion::kPinch, 120);  // Only the right hand pinches.
+  const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 5);
   ASSERT_EQ(obs.defects.size(), 1u);
-  const SynthDefect& swap = obs.defects[0];
+  const synth::SynthDefect& swap = obs.defects[0];
   ASSERT_EQ(swap.kind, "hand_swap");
   Matrix3d M = Matrix3d::Identity();
   M(0, 0) = -1;
@@ -197,11 +197,11 @@ TEST(SynthCorruptionTest, HandSwapsExchangeTheMirroredFingersOfTheListedFrames) 
 }
 
 TEST(SynthCorruptionTest, FingerTwistTurnsFingersOffTheirBendingAxis) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.finger_twist_probability = 1.0;
   o.finger_twist_deg = 20.0;
-  const auto actors = Actors(SynthMotion::kFist, 120);
-  const SynthObservation obs = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 9);
+  const auto actors = Actors(synth::SynthMotion::kFist, 120);
+  const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 9);
   ASSERT_EQ(obs.defects.size(), 1u);
   EXPECT_EQ(obs.defects[0].kind, "finger_twist");
   EXPECT_GE(obs.defects[0].value, 10.0);
@@ -210,7 +210,7 @@ TEST(SynthCorruptionTest, FingerTwistTurnsFingersOffTheirBendingAxis) {
   for (const auto& [t, d] : ByFrame(obs, 0)) {
     for (int j = 22; j < 52; ++j)
       worst = std::max(worst,
-                       Angle(M3(&d->rotations[9 * SmplxFromSmplh52(j)]), Truth(actors[0], t, j)));
+                       Angle(M3(&d->rotations[9 * synth::SmplxFromSmplh52(j)]), Truth(actors[0], t, j)));
     for (int j = 1; j < 22; ++j)
       EXPECT_LT(Angle(M3(&d->rotations[9 * j]), Truth(actors[0], t, j)), 1e-5);
   }
@@ -219,13 +219,13 @@ TEST(SynthCorruptionTest, FingerTwistTurnsFingersOffTheirBendingAxis) {
 }
 
 TEST(SynthCorruptionTest, RootNoiseIsLargestAlongTheOpticalAxis) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.root_sigma_m = 0.01;
   o.root_depth_sigma_m = 0.06;
-  const auto actors = Actors(SynthMotion::kSquat, 300);
-  const SynthCamera cam = Camera();
-  const SynthObservation clean = ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 2);
-  const SynthObservation noisy = ObserveSynthSequence(actors, cam, 30.0, o, 60.0, 2);
+  const auto actors = Actors(synth::SynthMotion::kSquat, 300);
+  const synth::SynthCamera cam = Camera();
+  const synth::SynthObservation clean = synth::ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 2);
+  const synth::SynthObservation noisy = synth::ObserveSynthSequence(actors, cam, 30.0, o, 60.0, 2);
   ASSERT_EQ(clean.detections.size(), noisy.detections.size());
   double ss[3] = {0, 0, 0};
   for (size_t i = 0; i < clean.detections.size(); ++i)
@@ -240,16 +240,16 @@ TEST(SynthCorruptionTest, RootNoiseIsLargestAlongTheOpticalAxis) {
 }
 
 TEST(SynthCorruptionTest, BodyNoiseHasTheConfiguredSpread) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.body_rotation_sigma_deg = 3.0;
   o.finger_rotation_sigma_deg = 6.0;
-  const auto actors = Actors(SynthMotion::kArmWave, 200);
-  const SynthObservation obs = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 4);
+  const auto actors = Actors(synth::SynthMotion::kArmWave, 200);
+  const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 4);
   double body = 0, finger = 0;
   int nb = 0, nf = 0;
   for (const auto& [t, d] : ByFrame(obs, 0)) {
     for (int j = 1; j < 52; ++j) {
-      const double a = Angle(M3(&d->rotations[9 * SmplxFromSmplh52(j)]), Truth(actors[0], t, j));
+      const double a = Angle(M3(&d->rotations[9 * synth::SmplxFromSmplh52(j)]), Truth(actors[0], t, j));
       (j < 22 ? body : finger) += a * a;
       ++(j < 22 ? nb : nf);
     }
@@ -261,15 +261,15 @@ TEST(SynthCorruptionTest, BodyNoiseHasTheConfiguredSpread) {
 }
 
 TEST(SynthCorruptionTest, BystanderStandsBehindThePerformersForTheListedFrames) {
-  SynthCorruptionOptions o = NoCorruption();
+  synth::SynthCorruptionOptions o = NoCorruption();
   o.spurious_probability = 1.0;
   o.shuffle_detections = true;
-  const auto actors = Actors(SynthMotion::kSquat, 150);
-  const SynthObservation obs = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 11);
+  const auto actors = Actors(synth::SynthMotion::kSquat, 150);
+  const synth::SynthObservation obs = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 11);
   ASSERT_EQ(obs.people.size(), 2u);
   EXPECT_TRUE(obs.people[1].bystander);
   ASSERT_EQ(obs.defects.size(), 1u);
-  const SynthDefect& s = obs.defects[0];
+  const synth::SynthDefect& s = obs.defects[0];
   EXPECT_EQ(s.kind, "spurious");
   EXPECT_EQ(s.person, 1);
   EXPECT_GE(s.last_frame - s.first_frame + 1, o.spurious_min_frames);
@@ -293,25 +293,25 @@ TEST(SynthCorruptionTest, BystanderStandsBehindThePerformersForTheListedFrames) 
 }
 
 TEST(SynthCorruptionTest, SideViewsAreListedFromTheViewAngle) {
-  const auto actors = Actors(SynthMotion::kSquat, 40);
-  SynthCamera cam = Camera();
+  const auto actors = Actors(synth::SynthMotion::kSquat, 40);
+  synth::SynthCamera cam = Camera();
   cam.view_angle_deg = -88.0;
-  const SynthObservation side = ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 1);
+  const synth::SynthObservation side = synth::ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 1);
   ASSERT_EQ(side.defects.size(), 1u);
   EXPECT_EQ(side.defects[0].kind, "side_view");
   EXPECT_EQ(side.defects[0].person, -1);
   EXPECT_EQ(side.defects[0].last_frame, 39);
   EXPECT_DOUBLE_EQ(side.defects[0].value, -88.0);
   cam.view_angle_deg = 45.0;
-  EXPECT_TRUE(ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 1).defects.empty());
+  EXPECT_TRUE(synth::ObserveSynthSequence(actors, cam, 30.0, NoCorruption(), 60.0, 1).defects.empty());
 }
 
 TEST(SynthCorruptionTest, SameSeedSameEstimatesOtherSeedOthers) {
-  const auto actors = Actors(SynthMotion::kHandshake, 80);
-  const SynthCorruptionOptions o;  // Defaults: everything on.
-  const SynthObservation a = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 42);
-  const SynthObservation b = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 42);
-  const SynthObservation c = ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 43);
+  const auto actors = Actors(synth::SynthMotion::kHandshake, 80);
+  const synth::SynthCorruptionOptions o;  // Defaults: everything on.
+  const synth::SynthObservation a = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 42);
+  const synth::SynthObservation b = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 42);
+  const synth::SynthObservation c = synth::ObserveSynthSequence(actors, Camera(), 30.0, o, 60.0, 43);
   ASSERT_EQ(a.detections.size(), b.detections.size());
   for (size_t i = 0; i < a.detections.size(); ++i) {
     EXPECT_EQ(a.detections[i].rotations, b.detections[i].rotations);
@@ -321,16 +321,16 @@ TEST(SynthCorruptionTest, SameSeedSameEstimatesOtherSeedOthers) {
 }
 
 TEST(SynthCorruptionTest, RejectsInvalidOptions) {
-  SynthCorruptionOptions o;
+  synth::SynthCorruptionOptions o;
   o.gap_min_frames = 5;
   o.gap_max_frames = 2;
   EXPECT_NE(o.Check(), "");
-  EXPECT_THROW(ObserveSynthSequence(Actors(SynthMotion::kSquat, 20), Camera(), 30.0, o, 60.0, 1),
+  EXPECT_THROW(synth::ObserveSynthSequence(Actors(synth::SynthMotion::kSquat, 20), Camera(), 30.0, o, 60.0, 1),
                core::UsageError);
-  o = SynthCorruptionOptions();
+  o = synth::SynthCorruptionOptions();
   o.outlier_rate = 1.5;
   EXPECT_NE(o.Check(), "");
-  SynthCameraOptions c;
+  synth::SynthCameraOptions c;
   c.facing_camera = {4};
   EXPECT_NE(c.Check(), "");
 }

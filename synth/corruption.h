@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "prep/synth_actions.h"
+#include "synth/actions.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 // The scene's cameras (NTU-like: three cameras around the performers).
 struct SynthCameraOptions {
@@ -157,4 +157,4 @@ int SmplxFromSmplh52(int joint);
 // Projects a camera-frame point to pixels (x right, y down).
 std::array<double, 2> ProjectToImage(const SynthCamera& camera, const double* point_in_camera);
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

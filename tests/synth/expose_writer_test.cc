@@ -1,5 +1,5 @@
 // ExPose's per-detection archives: names, members, shapes, dtypes and camera.
-#include "prep/expose_writer.h"
+#include "synth/expose_writer.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -13,7 +13,7 @@
 
 #include "formats/npy.h"
 #include "formats/zip.h"
-#include "prep/synth_landmarks.h"
+#include "synth/landmarks.h"
 
 namespace dsag::prep {
 namespace {
@@ -21,14 +21,14 @@ namespace {
 using formats::DType;
 using formats::NpyArray;
 
-SynthObservation Observe(SynthMotion motion, int frames, const SynthCorruptionOptions& o = {}) {
-  for (const SynthClass& c : MakeSynthClasses(20)) {
+synth::SynthObservation Observe(synth::SynthMotion motion, int frames, const synth::SynthCorruptionOptions& o = {}) {
+  for (const synth::SynthClass& c : synth::MakeSynthClasses(20)) {
     if (c.motion != motion) continue;
-    SynthPerformance p;
+    synth::SynthPerformance p;
     p.num_frames = frames;
-    const auto actors = PerformSynthClass(c, p);
-    SynthCamera cam = MakeSynthCamera(0.0, 3.5, 1.2, SynthCameraOptions());
-    return ObserveSynthSequence(actors, cam, 30.0, o, 60.0, 17);
+    const auto actors = synth::PerformSynthClass(c, p);
+    synth::SynthCamera cam = synth::MakeSynthCamera(0.0, 3.5, 1.2, synth::SynthCameraOptions());
+    return synth::ObserveSynthSequence(actors, cam, 30.0, o, 60.0, 17);
   }
   throw std::runtime_error("no such class");
 }
@@ -40,9 +40,9 @@ struct Expected {
 };
 
 TEST(ExposeWriterTest, WritesExposesMembersInItsOrderWithItsShapesAndDtypes) {
-  const SynthObservation obs = Observe(SynthMotion::kFist, 10);
-  const std::vector<uint8_t> bytes = SerializeExposeParams(
-      obs, obs.detections[3], "S001_frame_000001.jpg_003", ExposeWriterOptions());
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kFist, 10);
+  const std::vector<uint8_t> bytes = synth::SerializeExposeParams(
+      obs, obs.detections[3], "S001_frame_000001.jpg_003", synth::ExposeWriterOptions());
   const std::vector<Expected> expected = {
       {"fname", DType::kUnicode, {}},
       {"global_orient", DType::kFloat32, {1, 3, 3}},
@@ -82,15 +82,15 @@ TEST(ExposeWriterTest, WritesExposesMembersInItsOrderWithItsShapesAndDtypes) {
   EXPECT_EQ(npz.at("sensor_width").ToInt64()[0], 36);
   EXPECT_EQ(npz.at("focal_length_in_px").ToDouble()[0], 5000.0);
   // Without the object array every member parses.
-  ExposeWriterOptions no_object;
+  synth::ExposeWriterOptions no_object;
   no_object.write_v_shaped = false;
-  const std::vector<uint8_t> plain = SerializeExposeParams(obs, obs.detections[3], "x", no_object);
+  const std::vector<uint8_t> plain = synth::SerializeExposeParams(obs, obs.detections[3], "x", no_object);
   EXPECT_EQ(formats::ParseNpz(plain.data(), plain.size(), "test").size(), expected.size() - 1);
 }
 
 TEST(ExposeWriterTest, MembersAreDeflatedWithZip64LocalHeaders) {
-  const SynthObservation obs = Observe(SynthMotion::kFist, 3);
-  const std::vector<uint8_t> bytes = SerializeExposeParams(obs, obs.detections[0], "f", {});
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kFist, 3);
+  const std::vector<uint8_t> bytes = synth::SerializeExposeParams(obs, obs.detections[0], "f", {});
   const formats::ZipReader zip(bytes.data(), bytes.size(), "test");
   for (const formats::ZipEntry& e : zip.entries()) {
     EXPECT_EQ(e.method, formats::kZipDeflated) << e.name;
@@ -108,9 +108,9 @@ TEST(ExposeWriterTest, MembersAreDeflatedWithZip64LocalHeaders) {
 }
 
 TEST(ExposeWriterTest, PosesAndJointsAreTheDetectionsAndFingersComeFromFullPose) {
-  const SynthObservation obs = Observe(SynthMotion::kCount, 5);
-  const SynthDetection& d = obs.detections[2];
-  const std::vector<uint8_t> bytes = SerializeExposeParams(obs, d, "f", {});
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kCount, 5);
+  const synth::SynthDetection& d = obs.detections[2];
+  const std::vector<uint8_t> bytes = synth::SerializeExposeParams(obs, d, "f", {});
   formats::NpzReadOptions skip;
   skip.skip_object_arrays = true;
   const formats::NpzArchive npz = formats::ParseNpz(bytes.data(), bytes.size(), "t", skip);
@@ -124,7 +124,7 @@ TEST(ExposeWriterTest, PosesAndJointsAreTheDetectionsAndFingersComeFromFullPose)
   EXPECT_TRUE(std::equal(d.joints.begin(), d.joints.end(), joints.begin()));
   // Fingertips (rows 66..75) lie beyond the last finger joints.
   const std::vector<float> expected =
-      ExposeJoints({d.joints.data(), d.global_rotations.data(), obs.people[0].rest_offsets.data(),
+      synth::ExposeJoints({d.joints.data(), d.global_rotations.data(), obs.people[0].rest_offsets.data(),
                     obs.people[0].height_m});
   EXPECT_EQ(joints, expected);
   const int tip = 67, last = 27;  // Left index tip, left index3.
@@ -135,14 +135,14 @@ TEST(ExposeWriterTest, PosesAndJointsAreTheDetectionsAndFingersComeFromFullPose)
 }
 
 TEST(ExposeWriterTest, ExposesCameraRecoversTheMetricRoot) {
-  SynthCorruptionOptions complete;
+  synth::SynthCorruptionOptions complete;
   complete.gap_probability = 0;
-  const SynthObservation obs = Observe(SynthMotion::kWalkForward, 30, complete);
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kWalkForward, 30, complete);
   ASSERT_GE(obs.detections.size(), 30u);
-  const SynthCamera& cam = obs.camera;
+  const synth::SynthCamera& cam = obs.camera;
   for (int i : {0, 15, 29}) {
-    const SynthDetection& d = obs.detections[i];
-    const std::vector<uint8_t> bytes = SerializeExposeParams(obs, d, "f", {});
+    const synth::SynthDetection& d = obs.detections[i];
+    const std::vector<uint8_t> bytes = synth::SerializeExposeParams(obs, d, "f", {});
     formats::NpzReadOptions skip;
     skip.skip_object_arrays = true;
     const formats::NpzArchive npz = formats::ParseNpz(bytes.data(), bytes.size(), "t", skip);
@@ -164,12 +164,12 @@ TEST(ExposeWriterTest, ExposesCameraRecoversTheMetricRoot) {
 }
 
 TEST(ExposeWriterTest, WritesOneFolderPerDetectionNamedAfterImageAndRunIndex) {
-  SynthCorruptionOptions o;
+  synth::SynthCorruptionOptions o;
   o.spurious_probability = 1.0;
-  const SynthObservation obs = Observe(SynthMotion::kHandshake, 12, o);
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kHandshake, 12, o);
   const std::string dir = ::testing::TempDir() + "/expose_writer_" + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
-  const ExposeWriteStats stats = WriteExposeVideo(dir, "S001C002P003R001A058", obs, {});
+  const synth::ExposeWriteStats stats = synth::WriteExposeVideo(dir, "S001C002P003R001A058", obs, {});
   EXPECT_EQ(stats.files, static_cast<int64_t>(obs.detections.size()));
   int64_t total = 0;
   for (size_t i = 0; i < obs.detections.size(); ++i) {
@@ -186,14 +186,14 @@ TEST(ExposeWriterTest, WritesOneFolderPerDetectionNamedAfterImageAndRunIndex) {
 }
 
 TEST(ExposeWriterTest, RejectsInvalidOptions) {
-  ExposeWriterOptions o;
+  synth::ExposeWriterOptions o;
   o.deflate_level = 0;
   EXPECT_NE(o.Check(), "");
-  o = ExposeWriterOptions();
+  o = synth::ExposeWriterOptions();
   o.image_extension = "jpg";
   EXPECT_NE(o.Check(), "");
-  EXPECT_EQ(ExposeWriterOptions().Check(), "");
-  EXPECT_EQ(ExposeImageName("V", 12, ".png"), "V_frame_000012.png");
+  EXPECT_EQ(synth::ExposeWriterOptions().Check(), "");
+  EXPECT_EQ(synth::ExposeImageName("V", 12, ".png"), "V_frame_000012.png");
 }
 
 }  // namespace

@@ -12,7 +12,7 @@
 #include <map>
 #include <vector>
 
-#include "prep/synth.h"
+#include "synth/corpus.h"
 
 namespace dsag::prep {
 namespace {
@@ -119,15 +119,15 @@ std::vector<std::vector<Frame>> CleanFrames(const core::Sequence& q) {
 // What a naive reader of the estimator output gets: per actor the frames it
 // was detected in, pelvis and joints in camera axes (smplh52 rows of the
 // SMPL-X joints), outliers, swaps and twists included.
-std::vector<std::vector<Frame>> NoisyFrames(const SynthObservation& obs, int actors) {
+std::vector<std::vector<Frame>> NoisyFrames(const synth::SynthObservation& obs, int actors) {
   std::vector<std::vector<Frame>> out(actors);
-  for (const SynthDetection& d : obs.detections) {
+  for (const synth::SynthDetection& d : obs.detections) {
     if (d.person >= actors) continue;
     Frame f;
     for (int k = 0; k < 9; ++k) f.pelvis(k / 3, k % 3) = d.global_rotations[k];
     f.root = Vector3d(d.transl[0], d.transl[1], d.transl[2]);
     for (int j = 0; j < 52; ++j) {
-      const int x = SmplxFromSmplh52(j);
+      const int x = synth::SmplxFromSmplh52(j);
       f.joints.push_back(f.root +
                          Vector3d(d.joints[3 * x], d.joints[3 * x + 1], d.joints[3 * x + 2]));
     }
@@ -173,15 +173,15 @@ double NearestCentroidAccuracy(const std::vector<VectorXd>& x, const std::vector
 
 TEST(SynthSeparabilityTest, CleanClassesSeparateAndNoisyOnesNotPerfectly) {
   for (int seed : {0, 1}) {
-    SynthOptions options;  // The default 20 x 12 corpus.
+    synth::SynthOptions options;  // The default 20 x 12 corpus.
     options.corpus.seed = seed;
-    const auto classes = MakeSynthClasses(options.corpus.classes);
-    const auto plans = PlanSynthCorpus(options, classes);
+    const auto classes = synth::MakeSynthClasses(options.corpus.classes);
+    const auto plans = synth::PlanSynthCorpus(options, classes);
     std::vector<VectorXd> clean(plans.size()), noisy(plans.size());
     std::vector<int> label(plans.size());
     std::vector<bool> train(plans.size());
     for (size_t i = 0; i < plans.size(); ++i) {
-      const SynthSequence s = MakeSynthSequence(options, classes, plans[i]);
+      const synth::SynthSequence s = synth::MakeSynthSequence(options, classes, plans[i]);
       clean[i] = SequenceFeatures(CleanFrames(s.truth), options.corpus.fps);
       noisy[i] = SequenceFeatures(
           NoisyFrames(s.observation, static_cast<int>(s.truth.actors.size())), options.corpus.fps);

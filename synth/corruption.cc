@@ -1,4 +1,4 @@
-#include "prep/synth_corruption.h"
+#include "synth/corruption.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -10,9 +10,9 @@
 #include "core/kinematics.h"
 #include "core/rest_template.h"
 #include "core/skeleton.h"
-#include "prep/synth_random.h"
+#include "synth/random.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 using Eigen::Matrix3d;
@@ -376,4 +376,4 @@ SynthObservation ObserveSynthSequence(const std::vector<SynthActorMotion>& actor
   return obs;
 }
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -12,7 +12,7 @@
 
 #include <vector>
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 // A posed SMPL-X (55-joint) skeleton of one frame, in any frame of axes:
 // positions 55*3, global rotations 55*9 (row-major), rest offsets 55*3 in the
@@ -43,4 +43,4 @@ std::vector<float> ExposeJoints(const PosedSmplx& body);
 inline constexpr int kSpinJoints = 49;
 std::vector<float> SpinJoints(const PosedSmplx& body);
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -14,8 +14,8 @@
 #include "core/rotation.h"
 #include "core/sequence.h"
 #include "prep/observation.h"
-#include "prep/synth.h"
-#include "prep/synth_corruption.h"
+#include "synth/corpus.h"
+#include "synth/corruption.h"
 
 namespace dsag::prep {
 
@@ -24,7 +24,7 @@ inline constexpr int kSynthSmplh52Joints = 52;
 // One synth detection as an adapter reports it: the smplh52 subset of the
 // rotations and pelvis-relative joints, root = transl, box = bounding box of
 // the 52 joints projected into the camera.
-inline Detection DetectionFromSynth(const SynthObservation& obs, const SynthDetection& d,
+inline Detection DetectionFromSynth(const synth::SynthObservation& obs, const synth::SynthDetection& d,
                                     const std::string& source) {
   Detection out;
   out.frame = d.frame;
@@ -33,7 +33,7 @@ inline Detection DetectionFromSynth(const SynthObservation& obs, const SynthDete
   double lo[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   double hi[2] = {-lo[0], -lo[1]};
   for (int j = 0; j < kSynthSmplh52Joints; ++j) {
-    const int x = SmplxFromSmplh52(j);
+    const int x = synth::SmplxFromSmplh52(j);
     for (int k = 0; k < 9; ++k) out.rotations[9 * j + k] = d.rotations[9 * x + k];
     double p[3];
     for (int k = 0; k < 3; ++k) {
@@ -49,7 +49,7 @@ inline Detection DetectionFromSynth(const SynthObservation& obs, const SynthDete
   out.box = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[0] - lo[0], hi[1] - lo[1]};
   out.root = d.transl;
   out.has_fingers = true;
-  const SynthPerson& person = obs.people.at(d.person);
+  const synth::SynthPerson& person = obs.people.at(d.person);
   for (int k = 0; k < 10; ++k) out.betas[k] = person.betas[k];
   out.height_m = person.height_m;
   out.source = source;
@@ -60,16 +60,16 @@ inline Detection DetectionFromSynth(const SynthObservation& obs, const SynthDete
 // detection is.
 struct SynthVideo {
   VideoObservations video;
-  std::vector<int> person;       // Per detection: index into SynthObservation::people.
+  std::vector<int> person;       // Per detection: index into synth::SynthObservation::people.
   std::vector<uint8_t> outlier;  // Per detection: a planted outlier estimate.
 };
 
-inline SynthVideo VideoFromSynth(const SynthObservation& obs, const std::string& name) {
+inline SynthVideo VideoFromSynth(const synth::SynthObservation& obs, const std::string& name) {
   SynthVideo out;
   out.video.video = name;
   out.video.source = name;
   int last = -1;
-  for (const SynthDetection& d : obs.detections) {
+  for (const synth::SynthDetection& d : obs.detections) {
     out.video.detections.push_back(DetectionFromSynth(obs, d, name));
     out.person.push_back(d.person);
     out.outlier.push_back(d.outlier ? 1 : 0);
@@ -111,7 +111,7 @@ inline core::ActorMotion ActorMotionFromDetections(const VideoObservations& vide
 
 // The detections of synth person `person` as an ActorMotion (camera frame),
 // with the person's smplh52 rest offsets.
-inline core::ActorMotion ActorMotionFromSynth(const SynthObservation& obs, const SynthVideo& video,
+inline core::ActorMotion ActorMotionFromSynth(const synth::SynthObservation& obs, const SynthVideo& video,
                                               int person) {
   std::vector<int> indices;
   for (size_t i = 0; i < video.person.size(); ++i)
@@ -119,25 +119,25 @@ inline core::ActorMotion ActorMotionFromSynth(const SynthObservation& obs, const
   std::vector<double> offsets;
   const std::vector<double>& x = obs.people.at(person).rest_offsets;
   for (int j = 0; j < kSynthSmplh52Joints; ++j)
-    for (int k = 0; k < 3; ++k) offsets.push_back(x[3 * SmplxFromSmplh52(j) + k]);
+    for (int k = 0; k < 3; ++k) offsets.push_back(x[3 * synth::SmplxFromSmplh52(j) + k]);
   return ActorMotionFromDetections(video.video, indices, obs.num_frames, offsets);
 }
 
 // The first two-actor sequence of a small synth corpus in which every
 // sequence has a bystander (the reader tests' round trips).
-inline SynthSequence TwoPersonSequence() {
-  SynthOptions options;
+inline synth::SynthSequence TwoPersonSequence() {
+  synth::SynthOptions options;
   options.corpus.classes = 20;
   options.corpus.per_class = 1;
   options.corpus.max_frames = 40;
   options.corpus.min_frames = 30;
   options.corruption.spurious_probability = 1.0;
-  const auto classes = MakeSynthClasses(options.corpus.classes);
-  const auto plans = PlanSynthCorpus(options, classes);
-  for (const SynthSequencePlan& plan : plans) {
-    if (classes[plan.label].num_actors == 2) return MakeSynthSequence(options, classes, plan);
+  const auto classes = synth::MakeSynthClasses(options.corpus.classes);
+  const auto plans = synth::PlanSynthCorpus(options, classes);
+  for (const synth::SynthSequencePlan& plan : plans) {
+    if (classes[plan.label].num_actors == 2) return synth::MakeSynthSequence(options, classes, plan);
   }
-  return MakeSynthSequence(options, classes, plans[0]);
+  return synth::MakeSynthSequence(options, classes, plans[0]);
 }
 
 }  // namespace dsag::prep

@@ -1,4 +1,4 @@
-#include "prep/synth.h"
+#include "synth/corpus.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -22,9 +22,9 @@
 #include "formats/dataset.h"
 #include "formats/npy.h"
 #include "prep/file_output.h"
-#include "prep/synth_random.h"
+#include "synth/random.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 namespace fs = std::filesystem;
@@ -277,7 +277,7 @@ std::vector<SynthSequencePlan> PlanSynthCorpus(const SynthOptions& options,
       for (int attempt = 0;; ++attempt) {
         p.setup = rng.UniformInt(1, c.setups);
         p.performer = rng.UniformInt(1, c.performers);
-        p.name = FormatNtuName(
+        p.name = prep::FormatNtuName(
             {p.setup, p.camera, p.performer, p.replication, classes[label].source_id});
         if (!names.count(p.name)) break;
         if (attempt > 1000)
@@ -371,7 +371,7 @@ SynthSequence MakeSynthSequence(const SynthOptions& options, const std::vector<S
   t.performer = plan.performer;
   t.replication = plan.replication;
   for (const SynthActorMotion& m : actors) t.actors.push_back(TruthActor(m, perf.num_frames));
-  t.splits["cross_subject"] = IsNtuTrainingPerformer(plan.performer) ? 0 : 1;
+  t.splits["cross_subject"] = prep::IsNtuTrainingPerformer(plan.performer) ? 0 : 1;
   t.splits["cross_setup"] = plan.setup % 2 == 0 ? 0 : 1;
 
   SynthManifestRow& row = s.row;
@@ -452,7 +452,7 @@ SynthSummary WriteSynthCorpus(const SynthOptions& options_in, SynthFormat format
       RemovePreviousCorpus(out_dir);
     }
   }
-  MakeDirectories(out_dir);
+  prep::MakeDirectories(out_dir);
 
   const std::vector<SynthClass> classes = MakeSynthClasses(options.corpus.classes);
   const std::vector<SynthSequencePlan> plans = PlanSynthCorpus(options, classes);
@@ -476,7 +476,7 @@ SynthSummary WriteSynthCorpus(const SynthOptions& options_in, SynthFormat format
             files[i] = st.files;
             bytes[i] = st.bytes;
           } else {
-            MakeDirectories(video_dir);
+            prep::MakeDirectories(video_dir);
             bytes[i] = WriteVibeVideo(video_dir + "/vibe_output.pkl", s.observation, options.vibe);
             files[i] = 1;
           }
@@ -509,4 +509,4 @@ SynthSummary WriteSynthCorpus(const SynthOptions& options_in, SynthFormat format
   return summary;
 }
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -13,7 +13,7 @@
 #include <string_view>
 #include <vector>
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 // Which motion a class performs; the parameters of SynthClass shape it.
 enum class SynthMotion {
@@ -127,4 +127,4 @@ inline constexpr int kLeftHandFirst = 22, kRightHandFirst = 37;
 inline constexpr int kNumJoints = 52, kNumBodyJoints = 22;
 }  // namespace smplh52
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -1,4 +1,4 @@
-#include "prep/synth_actions.h"
+#include "synth/actions.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -12,9 +12,9 @@
 #include "core/kinematics.h"
 #include "core/rest_template.h"
 #include "core/skeleton.h"
-#include "prep/synth_random.h"
+#include "synth/random.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 using Eigen::Matrix3d;
@@ -979,4 +979,4 @@ SynthActorMotion PerformBystander(int num_frames, double fps, double height_m, d
   return Render(s, clock, {});
 }
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

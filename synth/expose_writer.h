@@ -39,9 +39,9 @@
 #include <string>
 #include <vector>
 
-#include "prep/synth_corruption.h"
+#include "synth/corruption.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 struct ExposeWriterOptions {
   double focal_length_px = 5000.0;  // ExPose demo's --focal-length default.
@@ -76,4 +76,4 @@ ExposeWriteStats WriteExposeVideo(const std::string& video_dir, const std::strin
                                   const SynthObservation& observation,
                                   const ExposeWriterOptions& options);
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -27,13 +27,13 @@
 
 #include "core/sequence.h"
 #include "formats/config.h"
-#include "prep/expose_writer.h"
+#include "synth/expose_writer.h"
 #include "prep/ntu.h"
-#include "prep/synth_actions.h"
-#include "prep/synth_corruption.h"
-#include "prep/vibe_writer.h"
+#include "synth/actions.h"
+#include "synth/corruption.h"
+#include "synth/vibe_writer.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 enum class SynthFormat { kExpose, kVibe };
 
@@ -166,4 +166,4 @@ SynthSummary WriteSynthCorpus(const SynthOptions& options, SynthFormat format,
                               const std::string& out_dir, bool force,
                               const core::Provenance& provenance);
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

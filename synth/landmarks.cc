@@ -1,9 +1,9 @@
-#include "prep/synth_landmarks.h"
+#include "synth/landmarks.h"
 
 #include <Eigen/Core>
 #include <cmath>
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 using Eigen::Matrix3d;
@@ -155,4 +155,4 @@ std::vector<float> SpinJoints(const PosedSmplx& body) {
   return out;
 }
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

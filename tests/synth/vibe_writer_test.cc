@@ -1,5 +1,5 @@
 // VIBE's vibe_output.pkl: tracks, keys, shapes, dtypes and cameras.
-#include "prep/vibe_writer.h"
+#include "synth/vibe_writer.h"
 
 #include <gtest/gtest.h>
 
@@ -17,20 +17,20 @@ namespace {
 using formats::DType;
 using formats::PickleValue;
 
-SynthObservation Observe(SynthMotion motion, int frames, const SynthCorruptionOptions& o) {
-  for (const SynthClass& c : MakeSynthClasses(20)) {
+synth::SynthObservation Observe(synth::SynthMotion motion, int frames, const synth::SynthCorruptionOptions& o) {
+  for (const synth::SynthClass& c : synth::MakeSynthClasses(20)) {
     if (c.motion != motion) continue;
-    SynthPerformance p;
+    synth::SynthPerformance p;
     p.num_frames = frames;
-    const auto actors = PerformSynthClass(c, p);
-    SynthCamera cam = MakeSynthCamera(-45.0, 3.2, 1.1, SynthCameraOptions());
-    return ObserveSynthSequence(actors, cam, 30.0, o, 60.0, 23);
+    const auto actors = synth::PerformSynthClass(c, p);
+    synth::SynthCamera cam = synth::MakeSynthCamera(-45.0, 3.2, 1.1, synth::SynthCameraOptions());
+    return synth::ObserveSynthSequence(actors, cam, 30.0, o, 60.0, 23);
   }
   throw std::runtime_error("no such class");
 }
 
-SynthCorruptionOptions Quiet() {
-  SynthCorruptionOptions o;
+synth::SynthCorruptionOptions Quiet() {
+  synth::SynthCorruptionOptions o;
   o.gap_probability = 0;
   o.spurious_probability = 0;
   o.outlier_rate = 0;
@@ -45,8 +45,8 @@ const formats::NpyArray& ArrayOf(const PickleValue& track, const char* key) {
 }
 
 TEST(VibeWriterTest, TracksHaveVibesKeysInOrderWithTheirShapesAndDtypes) {
-  const SynthObservation obs = Observe(SynthMotion::kApproach, 40, Quiet());
-  const PickleValue out = VibeOutput(obs, VibeWriterOptions());
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kApproach, 40, Quiet());
+  const PickleValue out = synth::VibeOutput(obs, synth::VibeWriterOptions());
   ASSERT_EQ(out.dict_size(), 2u);
   const char* keys[] = {"pred_cam", "orig_cam",           "verts",  "pose",     "betas", "joints3d",
                         "joints2d", "joints2d_img_coord", "bboxes", "frame_ids"};
@@ -78,30 +78,30 @@ TEST(VibeWriterTest, TracksHaveVibesKeysInOrderWithTheirShapesAndDtypes) {
     const std::vector<int64_t> frames = ArrayOf(track, "frame_ids").ToInt64();
     for (int i = 0; i < 40; ++i) EXPECT_EQ(frames[i], i);
   }
-  VibeWriterOptions small;
+  synth::VibeWriterOptions small;
   small.write_vertices = false;
-  EXPECT_EQ(ArrayOf(VibeOutput(obs, small).dict_value(0), "verts").shape,
+  EXPECT_EQ(ArrayOf(synth::VibeOutput(obs, small).dict_value(0), "verts").shape,
             (std::vector<int64_t>{40, 0, 3}));
 }
 
 TEST(VibeWriterTest, LongGapsStartNewTracksAndShortTracksAreDropped) {
-  SynthCorruptionOptions o = Quiet();
+  synth::SynthCorruptionOptions o = Quiet();
   o.gap_probability = 1.0;
   o.gap_max_count = 1;
   o.gap_min_frames = 12;
   o.gap_max_frames = 12;
   o.spurious_probability = 1.0;
   o.spurious_min_frames = 5;
-  const SynthObservation obs = Observe(SynthMotion::kSquat, 120, o);
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kSquat, 120, o);
   int gap_first = -1, spurious_len = 0;
-  for (const SynthDefect& d : obs.defects) {
+  for (const synth::SynthDefect& d : obs.defects) {
     if (d.kind == "gap") gap_first = d.first_frame;
     if (d.kind == "spurious") spurious_len = d.last_frame - d.first_frame + 1;
   }
   ASSERT_GE(gap_first, 1);
-  VibeWriterOptions options;
+  synth::VibeWriterOptions options;
   options.new_track_after_gap = 10;
-  const PickleValue out = VibeOutput(obs, options);
+  const PickleValue out = synth::VibeOutput(obs, options);
   // The actor's two pieces, each kept only if long enough, plus the bystander if long enough.
   int expected = 0;
   if (gap_first >= options.min_track_frames) ++expected;
@@ -118,14 +118,14 @@ TEST(VibeWriterTest, LongGapsStartNewTracksAndShortTracksAreDropped) {
   }
   // A gap shorter than new_track_after_gap keeps the id.
   options.new_track_after_gap = 13;
-  const PickleValue joined = VibeOutput(obs, options);
+  const PickleValue joined = synth::VibeOutput(obs, options);
   EXPECT_EQ(ArrayOf(joined.dict_value(0), "frame_ids").ToInt64().size(), 108u);
 }
 
 TEST(VibeWriterTest, CamerasAndPoseEncodeTheDetection) {
-  const SynthObservation obs = Observe(SynthMotion::kWalkForward, 30, Quiet());
-  const PickleValue track = VibeOutput(obs, VibeWriterOptions()).dict_value(0);
-  const SynthCamera& cam = obs.camera;
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kWalkForward, 30, Quiet());
+  const PickleValue track = synth::VibeOutput(obs, synth::VibeWriterOptions()).dict_value(0);
+  const synth::SynthCamera& cam = obs.camera;
   // orig_cam bytes are in Fortran order: column k holds element k of every frame.
   const formats::NpyArray& oc = ArrayOf(track, "orig_cam");
   const std::vector<double> c_order = oc.ToDouble();
@@ -139,7 +139,7 @@ TEST(VibeWriterTest, CamerasAndPoseEncodeTheDetection) {
   }();
   const std::vector<double> box = ArrayOf(track, "bboxes").ToDouble();
   for (int i = 0; i < 30; ++i) {
-    const SynthDetection& d = obs.detections[i];
+    const synth::SynthDetection& d = obs.detections[i];
     const double sx = c_order[4 * i], sy = c_order[4 * i + 1];
     EXPECT_NEAR(2.0 * cam.focal_px / (sx * cam.image_width), d.transl[2], 1e-9);
     EXPECT_NEAR(sy / sx, static_cast<double>(cam.image_width) / cam.image_height, 1e-12);
@@ -164,11 +164,11 @@ TEST(VibeWriterTest, CamerasAndPoseEncodeTheDetection) {
 }
 
 TEST(VibeWriterTest, SerialisesWithTheChosenJoblibVariant) {
-  const SynthObservation obs = Observe(SynthMotion::kFist, 30, Quiet());
-  VibeWriterOptions old_variant;
-  VibeWriterOptions new_variant;
+  const synth::SynthObservation obs = Observe(synth::SynthMotion::kFist, 30, Quiet());
+  synth::VibeWriterOptions old_variant;
+  synth::VibeWriterOptions new_variant;
   new_variant.joblib = formats::JoblibWriteOptions::Joblib12();
-  const PickleValue value = VibeOutput(obs, old_variant);
+  const PickleValue value = synth::VibeOutput(obs, old_variant);
   const std::vector<uint8_t> a = formats::SerializeJoblib(value, old_variant.joblib);
   const std::vector<uint8_t> b = formats::SerializeJoblib(value, new_variant.joblib);
   EXPECT_EQ(a[1], 3);

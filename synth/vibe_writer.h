@@ -27,9 +27,9 @@
 #include <string>
 
 #include "formats/pickle_writer.h"
-#include "prep/synth_corruption.h"
+#include "synth/corruption.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 struct VibeWriterOptions {
   // What VIBE's pinned joblib 0.14 wrote; Joblib12() for joblib >= 1.2.
@@ -51,4 +51,4 @@ formats::PickleValue VibeOutput(const SynthObservation& observation,
 int64_t WriteVibeVideo(const std::string& path, const SynthObservation& observation,
                        const VibeWriterOptions& options);
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

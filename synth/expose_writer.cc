@@ -1,4 +1,4 @@
-#include "prep/expose_writer.h"
+#include "synth/expose_writer.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,9 +10,9 @@
 #include "formats/npy.h"
 #include "formats/zip.h"
 #include "prep/file_output.h"
-#include "prep/synth_landmarks.h"
+#include "synth/landmarks.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 using formats::NpyArray;
@@ -157,20 +157,20 @@ ExposeWriteStats WriteExposeVideo(const std::string& video_dir, const std::strin
   const std::string problem = options.Check();
   if (!problem.empty()) throw core::UsageError("synth: " + problem);
   ExposeWriteStats stats;
-  MakeDirectories(video_dir);
+  prep::MakeDirectories(video_dir);
   char idx[24];
   for (size_t i = 0; i < obs.detections.size(); ++i) {
     const SynthDetection& d = obs.detections[i];
     std::snprintf(idx, sizeof(idx), "_%03zu", i);
     const std::string fname = ExposeImageName(video, d.frame, options.image_extension) + idx;
     const std::string folder = video_dir + "/" + fname;
-    MakeDirectories(folder);
+    prep::MakeDirectories(folder);
     const std::vector<uint8_t> bytes = SerializeExposeParams(obs, d, fname, options);
-    WritePlainFile(folder + "/" + fname + "_params.npz", bytes);
+    prep::WritePlainFile(folder + "/" + fname + "_params.npz", bytes);
     ++stats.files;
     stats.bytes += static_cast<int64_t>(bytes.size());
   }
   return stats;
 }
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -1,6 +1,6 @@
 // The proof that the layouts are real: `dsag synth` writes small corpora and
 // Debian's python3 loads every file with np.load, joblib.load and h5py
-// (tests/prep/synth_interop.py), checking keys, shapes, dtypes and, for a
+// (tests/synth/synth_interop.py), checking keys, shapes, dtypes and, for a
 // corpus without corruption, the values against truth.h5.
 #include <gtest/gtest.h>
 
@@ -21,7 +21,7 @@ std::string SourceDir() {
 
 // Runs the interop script; returns its exit code and puts stdout+stderr in *out.
 int RunPython(const std::string& corpus, const std::string& format, bool exact, std::string* out) {
-  return RunShell(std::string(DSAG_PYTHON) + " " + SourceDir() + "/tests/prep/synth_interop.py '" +
+  return RunShell(std::string(DSAG_PYTHON) + " " + SourceDir() + "/tests/synth/synth_interop.py '" +
                       corpus + "' " + format + " " + (exact ? "1" : "0"),
                   out);
 }

@@ -1,4 +1,4 @@
-#include "prep/vibe_writer.h"
+#include "synth/vibe_writer.h"
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -10,9 +10,9 @@
 #include "core/rotation.h"
 #include "formats/npy.h"
 #include "prep/file_output.h"
-#include "prep/synth_landmarks.h"
+#include "synth/landmarks.h"
 
-namespace dsag::prep {
+namespace dsag::synth {
 namespace {
 
 using formats::DType;
@@ -173,8 +173,8 @@ int64_t WriteVibeVideo(const std::string& path, const SynthObservation& obs,
                        const VibeWriterOptions& options) {
   const std::vector<uint8_t> bytes =
       formats::SerializeJoblib(VibeOutput(obs, options), options.joblib);
-  WritePlainFile(path, bytes);
+  prep::WritePlainFile(path, bytes);
   return static_cast<int64_t>(bytes.size());
 }
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <random>
 
-namespace dsag::prep {
+namespace dsag::synth {
 
 // SplitMix64 (Steele, Lea, Flood 2014): a bijective mixer that turns nearby
 // integers into unrelated 64-bit values, used to derive seeds.
@@ -71,4 +71,4 @@ class SynthRng {
   double spare_ = 0.0;
 };
 
-}  // namespace dsag::prep
+}  // namespace dsag::synth

@@ -1,6 +1,6 @@
 // The whole corpus: names and splits, the shipped config, determinism across
 // thread counts, the output folder rules, truth.h5 and the manifest.
-#include "prep/synth.h"
+#include "synth/corpus.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -45,8 +45,8 @@ class TempDir {
   std::string path_;
 };
 
-SynthOptions Tiny(int classes = 3, int per_class = 2) {
-  SynthOptions o;
+synth::SynthOptions Tiny(int classes = 3, int per_class = 2) {
+  synth::SynthOptions o;
   o.corpus.classes = classes;
   o.corpus.per_class = per_class;
   o.corpus.max_frames = 60;  // Keeps the test corpus small.
@@ -89,14 +89,14 @@ std::vector<std::vector<std::string>> ReadCsv(const std::string& path) {
 }
 
 TEST(SynthPlanTest, NamesAreUniqueNtuStyleAndBothSplitsHaveBothParts) {
-  const SynthOptions options;  // The default 20 x 12 corpus.
-  const auto classes = MakeSynthClasses(options.corpus.classes);
-  const auto plans = PlanSynthCorpus(options, classes);
+  const synth::SynthOptions options;  // The default 20 x 12 corpus.
+  const auto classes = synth::MakeSynthClasses(options.corpus.classes);
+  const auto plans = synth::PlanSynthCorpus(options, classes);
   ASSERT_EQ(plans.size(), 240u);
   const std::regex ntu("S(\\d{3})C(\\d{3})P(\\d{3})R(\\d{3})A(\\d{3})");
   std::set<std::string> names;
   int xsub[2] = {0, 0}, xset[2] = {0, 0}, front = 0;
-  for (const SynthSequencePlan& p : plans) {
+  for (const synth::SynthSequencePlan& p : plans) {
     std::smatch m;
     ASSERT_TRUE(std::regex_match(p.name, m, ntu)) << p.name;
     EXPECT_EQ(std::stoi(m[2]), p.camera);
@@ -115,10 +115,10 @@ TEST(SynthPlanTest, NamesAreUniqueNtuStyleAndBothSplitsHaveBothParts) {
 }
 
 TEST(SynthConfigTest, ShippedConfigNamesEveryKnobWithItsDefault) {
-  SynthOptions defaults, loaded;
+  synth::SynthOptions defaults, loaded;
   formats::ConfigBinder a, b;
-  BindSynthOptions(&defaults, &a);
-  BindSynthOptions(&loaded, &b);
+  synth::BindSynthOptions(&defaults, &a);
+  synth::BindSynthOptions(&loaded, &b);
   // Change every value first, so a key missing from the file would show.
   b.LoadString(a.Dump(), "defaults");
   loaded.corpus.classes = 99;
@@ -137,27 +137,27 @@ TEST(SynthConfigTest, ShippedConfigNamesEveryKnobWithItsDefault) {
 }
 
 TEST(SynthConfigTest, RejectsUnknownKeysAndBadValues) {
-  SynthOptions o;
+  synth::SynthOptions o;
   formats::ConfigBinder b;
-  BindSynthOptions(&o, &b);
+  synth::BindSynthOptions(&o, &b);
   EXPECT_THROW(b.LoadString("corruption:\n  outlier_rat: 0.1\n", "t"), core::InputError);
   b.LoadString("vibe:\n  joblib_variant: newest\n", "t");
   EXPECT_NE(o.Check(), "");
-  o = SynthOptions();
+  o = synth::SynthOptions();
   o.corpus.classes = 121;
   EXPECT_NE(o.Check(), "");
 }
 
 TEST(SynthCorpusTest, SameSeedSameBytesWhateverTheThreadCount) {
-  for (SynthFormat format : {SynthFormat::kExpose, SynthFormat::kVibe}) {
+  for (synth::SynthFormat format : {synth::SynthFormat::kExpose, synth::SynthFormat::kVibe}) {
     TempDir one, two;
     {
       tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
-      WriteSynthCorpus(Tiny(), format, one.path(), false, FixedProvenance());
+      synth::WriteSynthCorpus(Tiny(), format, one.path(), false, FixedProvenance());
     }
     {
       tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
-      WriteSynthCorpus(Tiny(), format, two.path(), false, FixedProvenance());
+      synth::WriteSynthCorpus(Tiny(), format, two.path(), false, FixedProvenance());
     }
     const auto a = ReadTree(one.path());
     const auto b = ReadTree(two.path());
@@ -167,7 +167,7 @@ TEST(SynthCorpusTest, SameSeedSameBytesWhateverTheThreadCount) {
       ASSERT_TRUE(b.count(name)) << name;
       // truth.h5 is compared by content: the HDF5 layer stores object times.
       if (name == "truth.h5") continue;
-      EXPECT_TRUE(bytes == b.at(name)) << SynthFormatName(format) << ": " << name << " differs";
+      EXPECT_TRUE(bytes == b.at(name)) << synth::SynthFormatName(format) << ": " << name << " differs";
     }
     const core::Dataset ta = formats::ReadDataset(one.path() + "/truth.h5");
     const core::Dataset tb = formats::ReadDataset(two.path() + "/truth.h5");
@@ -184,9 +184,9 @@ TEST(SynthCorpusTest, SameSeedSameBytesWhateverTheThreadCount) {
 }
 
 TEST(SynthCorpusTest, OtherSeedsGiveOtherMotion) {
-  SynthOptions a = Tiny(1, 1), b = Tiny(1, 1);
+  synth::SynthOptions a = Tiny(1, 1), b = Tiny(1, 1);
   b.corpus.seed = 1;
-  const core::Dataset da = MakeSynthTruth(a), db = MakeSynthTruth(b);
+  const core::Dataset da = synth::MakeSynthTruth(a), db = synth::MakeSynthTruth(b);
   EXPECT_NE(da.sequences[0].actors[0].rotations_6d, db.sequences[0].actors[0].rotations_6d);
   EXPECT_EQ(da.class_names, db.class_names);  // The classes do not depend on the seed.
 }
@@ -195,17 +195,17 @@ TEST(SynthCorpusTest, RefusesANonEmptyFolderUnlessForced) {
   TempDir dir;
   fs::create_directories(dir.path());
   std::ofstream(dir.path() + "/keep.txt") << "mine";
-  EXPECT_THROW(WriteSynthCorpus(Tiny(1, 1), SynthFormat::kVibe, dir.path(), false, {}),
+  EXPECT_THROW(synth::WriteSynthCorpus(Tiny(1, 1), synth::SynthFormat::kVibe, dir.path(), false, {}),
                core::UsageError);
   EXPECT_FALSE(fs::exists(dir.path() + "/manifest.csv"));
   // A first corpus with two sequences, then a forced one with a single other one.
-  SynthOptions first = Tiny(1, 2);
-  WriteSynthCorpus(first, SynthFormat::kExpose, dir.path(), true, {});
+  synth::SynthOptions first = Tiny(1, 2);
+  synth::WriteSynthCorpus(first, synth::SynthFormat::kExpose, dir.path(), true, {});
   const auto rows = ReadCsv(dir.path() + "/manifest.csv");
   ASSERT_EQ(rows.size(), 3u);
-  SynthOptions second = Tiny(1, 1);
+  synth::SynthOptions second = Tiny(1, 1);
   second.corpus.seed = 5;
-  WriteSynthCorpus(second, SynthFormat::kExpose, dir.path(), true, {});
+  synth::WriteSynthCorpus(second, synth::SynthFormat::kExpose, dir.path(), true, {});
   const auto rows2 = ReadCsv(dir.path() + "/manifest.csv");
   ASSERT_EQ(rows2.size(), 2u);
   for (size_t i = 1; i < rows.size(); ++i)
@@ -213,15 +213,15 @@ TEST(SynthCorpusTest, RefusesANonEmptyFolderUnlessForced) {
       EXPECT_FALSE(fs::exists(dir.path() + "/" + rows[i][0]));
     }
   EXPECT_TRUE(fs::exists(dir.path() + "/keep.txt"));  // Not ours: untouched.
-  EXPECT_THROW(WriteSynthCorpus(Tiny(1, 1), SynthFormat::kVibe, dir.path() + "/keep.txt", true, {}),
+  EXPECT_THROW(synth::WriteSynthCorpus(Tiny(1, 1), synth::SynthFormat::kVibe, dir.path() + "/keep.txt", true, {}),
                core::UsageError);
 }
 
 TEST(SynthCorpusTest, TruthIsAValidDatasetWithTwoActorsForPairClasses) {
   TempDir dir;
-  SynthOptions o = Tiny(5, 2);  // Class 4 is the first two-person class.
-  const SynthSummary s =
-      WriteSynthCorpus(o, SynthFormat::kVibe, dir.path(), false, FixedProvenance());
+  synth::SynthOptions o = Tiny(5, 2);  // Class 4 is the first two-person class.
+  const synth::SynthSummary s =
+      synth::WriteSynthCorpus(o, synth::SynthFormat::kVibe, dir.path(), false, FixedProvenance());
   EXPECT_EQ(s.sequences, 10);
   EXPECT_EQ(s.files, 10);
   const formats::ValidationReport report = formats::ValidateDataset(dir.path() + "/truth.h5");
@@ -230,7 +230,7 @@ TEST(SynthCorpusTest, TruthIsAValidDatasetWithTwoActorsForPairClasses) {
   ASSERT_EQ(d.sequences.size(), 10u);
   EXPECT_EQ(d.provenance.source, "synth");
   EXPECT_EQ(d.skeleton.Id(), "smplh52");
-  const auto classes = MakeSynthClasses(5);
+  const auto classes = synth::MakeSynthClasses(5);
   int64_t frames = 0;
   for (const core::Sequence& q : d.sequences) {
     EXPECT_EQ(static_cast<int>(q.actors.size()), classes[q.label].num_actors) << q.name;
@@ -246,13 +246,13 @@ TEST(SynthCorpusTest, TruthIsAValidDatasetWithTwoActorsForPairClasses) {
 
 TEST(SynthCorpusTest, ManifestListsEverySequenceAndItsPlantedDefects) {
   TempDir dir;
-  SynthOptions o = Tiny(20, 3);
+  synth::SynthOptions o = Tiny(20, 3);
   o.corpus.max_frames = 50;
   o.corruption.gap_probability = 0.5;
-  const SynthSummary s = WriteSynthCorpus(o, SynthFormat::kVibe, dir.path(), false, {});
+  const synth::SynthSummary s = synth::WriteSynthCorpus(o, synth::SynthFormat::kVibe, dir.path(), false, {});
   const auto rows = ReadCsv(dir.path() + "/manifest.csv");
   ASSERT_EQ(rows.size(), 61u);
-  std::stringstream header(SynthManifestHeader());
+  std::stringstream header(synth::SynthManifestHeader());
   std::vector<std::string> columns;
   for (std::string c; std::getline(header, c, ',');) columns.push_back(c);
   EXPECT_EQ(rows[0], columns);
