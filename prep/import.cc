@@ -207,17 +207,29 @@ std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std:
   if (!fs::is_directory(root, ec))
     throw UsageError("import: --in '" + root + "' is not a folder");
   std::vector<std::string> files;
-  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec), end;
+  // Linked folders are followed (a corpus assembled from links is common),
+  // to a bounded depth so that a link loop ends.
+  fs::recursive_directory_iterator it(
+      root, fs::directory_options::skip_permission_denied | fs::directory_options::follow_directory_symlink,
+      ec);
+  const fs::recursive_directory_iterator end;
   if (ec) throw InputError(root, "", "cannot list the folder: " + ec.message());
   for (; it != end; it.increment(ec)) {
     if (ec) throw InputError(root, "", "cannot list the folder: " + ec.message());
+    if (it.depth() > 32) {
+      it.disable_recursion_pending();
+      continue;
+    }
     const std::string name = it->path().filename().string();
     if (name.size() < suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
       continue;
     if (!it->is_regular_file(ec)) continue;
-    files.push_back(fs::relative(it->path(), root).generic_string());
+    // Lexically: a file under a linked folder keeps the link's path.
+    files.push_back(it->path().lexically_relative(root).generic_string());
   }
   std::sort(files.begin(), files.end());
+  if (files.empty())
+    throw UsageError("import: no " + suffix + " file under '" + root + "' (searched recursively)");
   return files;
 }
 
@@ -243,13 +255,13 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
     for (core::Sequence& s : item.sequences) {
       s.num_frames = ResampledFrames(s.num_frames, s.fps, options.fps);
       if (NeedsResampling(s.fps, options.fps)) s.fps = options.fps;
-      // Only the metadata stays: release the frames (clear() would keep
-      // their capacity, and memory would grow with the corpus).
+      // Only the metadata stays: release the frames (clear() and `= {}`
+      // keep the capacity, and memory would grow with the corpus).
       for (core::ActorMotion& a : s.actors) {
-        a.rotations_6d = {};
-        a.root = {};
-        a.joints = {};
-        a.valid = {};
+        std::vector<float>().swap(a.rotations_6d);
+        std::vector<float>().swap(a.root);
+        std::vector<float>().swap(a.joints);
+        std::vector<uint8_t>().swap(a.valid);
       }
     }
     metadata[static_cast<size_t>(i)] = std::move(item.sequences);

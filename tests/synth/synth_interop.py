@@ -4,7 +4,7 @@
     /usr/bin/python3 tests/synth/synth_interop.py CORPUS_DIR FORMAT EXACT
 
 FORMAT is expose or vibe. EXACT = 1 when the corpus was written without any
-corruption (tests/prep/synth_python_interop_test.cc passes such a config): then
+corruption (tests/synth/python_interop_test.cc passes such a config): then
 every estimate must equal the truth in truth.h5 seen through the camera of
 manifest.csv, to float precision. With EXACT = 0 only the layout, the counts and
 the planted gaps are checked. Prints "ok ..." and exits 0, or raises.
