@@ -13,6 +13,7 @@
 #include "prep/default_config.h"
 #include "prep/import.h"
 #include "prep/pipeline.h"
+#include "refine/options.h"
 
 namespace dsag::cli {
 namespace {
@@ -32,8 +33,22 @@ std::string OptionsYaml(const prep::ImportOptions& o) {
     << "  babel_classes: " << o.babel_classes << "\n"
     << "  uestc_views: " << o.uestc_views << "\n"
     << "  min_frames: " << o.min_frames << "\n"
-    << "  min_body_frames: " << o.bodies.min_body_frames << "\n";
+    << "  min_body_frames: " << o.bodies.min_body_frames << "\n"
+    << "  refine: " << (o.refine ? "true" : "false") << "\n";
   return y.str();
+}
+
+std::string Indent(const std::string& yaml) {
+  std::string out;
+  size_t start = 0;
+  while (start < yaml.size()) {
+    const size_t end = yaml.find('\n', start);
+    const std::string line = yaml.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    if (!line.empty()) out += "  " + line + "\n";
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return out;
 }
 
 }  // namespace
@@ -47,7 +62,7 @@ int RunImport(int argc, char** argv) {
       "dsag import");
   CommonOptions common;
   prep::ImportOptions options;
-  std::string out, config;
+  std::string out, config, refine_config;
   bool json = false;
   AddCommonOptions(&app, &common);
   AddJsonFlag(&app, &json);
@@ -97,6 +112,12 @@ int RunImport(int argc, char** argv) {
                  "view 8 left out) | keep")
       ->capture_default_str()
       ->check(CLI::IsMember({"front", "keep"}));
+  app.add_flag("--refine", options.refine,
+               "Refine every sequence after import (temporal smoothness, single-axis fingers; "
+               "sources with rotations: amass, humanact12, uestc)");
+  app.add_option("--refine-config", refine_config,
+                 "With --refine: YAML of refine keys (configs/refine.yaml; default: its values)")
+      ->check(CLI::ExistingFile);
   app.add_option("--min-frames", options.min_frames,
                  "Reject sequences shorter than this (after resampling)")
       ->capture_default_str()
@@ -115,7 +136,14 @@ int RunImport(int argc, char** argv) {
                                               {options.body_model, "--body-model"},
                                               {options.manifest, "--manifest"},
                                               {options.labels, "--labels"},
-                                              {config, "--config"}});
+                                              {config, "--config"},
+                                              {refine_config, "--refine-config"}});
+    formats::ConfigBinder refine_binder;
+    options.refine_options.Bind(&refine_binder);
+    if (!refine_config.empty()) {
+      if (!options.refine) throw core::UsageError("import: --refine-config needs --refine");
+      refine_binder.LoadFile(refine_config);
+    }
     if (app.count("--views") && options.source != "uestc")
       throw core::UsageError("import: --views is for --source uestc");
     if (!config.empty() && options.source != "ntu-kinect")
@@ -138,7 +166,9 @@ int RunImport(int argc, char** argv) {
     core::ProgressBar bar(bar_options);
     const prep::ImportReport report = prep::RunImport(
         options, out,
-        core::MakeProvenance(options.source, CommandLine(argc, argv, {}), OptionsYaml(options)),
+        core::MakeProvenance(options.source, CommandLine(argc, argv, {}),
+                             OptionsYaml(options) +
+                                 (options.refine ? "refine:\n" + Indent(refine_binder.Dump()) : "")),
         &bar);
     bar.Finish();
     nlohmann::ordered_json reasons = nlohmann::ordered_json::object();

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "core/canonical.h"
@@ -16,6 +17,7 @@
 #include "core/rotation.h"
 #include "core/text.h"
 #include "formats/dataset.h"
+#include "refine/refiner.h"
 
 namespace dsag::prep {
 namespace {
@@ -40,6 +42,25 @@ ImportedItem ReadGuarded(const ImportSource& source, int64_t i) {
     return item;
   }
 }
+
+// The journal of a refining import: one small dataset file per item.
+class ImportJournal {
+ public:
+  explicit ImportJournal(const std::string& out) : dir_(out + ".import-journal") {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+    fs::create_directories(dir_, ec);
+    if (ec) core::ThrowSystemError(dir_, ec.value(), "creating the import journal");
+  }
+  ~ImportJournal() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string File(int64_t item) const { return (fs::path(dir_) / (std::to_string(item) + ".h5")).string(); }
+
+ private:
+  std::string dir_;
+};
 
 // Where sequence k of the output comes from.
 struct Origin {
@@ -74,6 +95,12 @@ std::string ImportOptions::Check() const {
   if (babel_classes != "babel60" && babel_classes != "babel120" && babel_classes != "babel150")
     return "babel classes must be babel60, babel120 or babel150, got '" + babel_classes + "'";
   if (min_frames < 1) return "min_frames must be at least 1";
+  if (refine && (source == "ntu-kinect" || source == "h36m"))
+    return "--refine needs rotations: " + source + " gives joint positions only";
+  if (refine) {
+    const std::string r = refine_options.Check();
+    if (!r.empty()) return "refine options: " + r;
+  }
   if (!(up.empty() || up == "auto" || up == "y" || up == "-y" || up == "z" || up == "-z"))
     return "up must be auto, y, -y, z or -z, got '" + up + "'";
   if (source == "ntu-kinect" && !(up.empty() || up == "y"))
@@ -233,6 +260,39 @@ std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std:
   return files;
 }
 
+namespace {
+
+// Resamples and refines an item's sequences, moves the ones refinement
+// rejects to its rejects, and writes the rest to `file` (in order).
+void RefineItem(const ImportSource& source, const ImportOptions& options, const std::string& file,
+                ImportedItem* item) {
+  std::vector<core::Sequence> kept;
+  for (core::Sequence& s : item->sequences) {
+    ResampleImported(source.skeleton(), source.has_rotations(), options.fps, &s);
+    refine::RefineOptions r = options.refine_options;
+    r.threads = 1;  // items run in parallel
+    const refine::SequenceSummary summary = refine::RefineSequence(source.skeleton(), &s, r);
+    if (summary.rejected) {
+      item->rejects.push_back({s.name, "refine_failed", summary.reject_detail});
+      continue;
+    }
+    kept.push_back(std::move(s));
+  }
+  item->sequences = std::move(kept);
+  if (item->sequences.empty()) return;
+  core::Dataset d;
+  d.skeleton = source.skeleton();
+  for (const ActionClass& c : source.classes()) {
+    d.class_names.push_back(c.name);
+    d.class_source_ids.push_back(c.source_id);
+  }
+  d.sequences = item->sequences;
+  d.provenance.source = options.source;
+  formats::WriteDataset(file, d);
+}
+
+}  // namespace
+
 ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
                        core::Provenance provenance, core::ProgressBar* progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -247,11 +307,15 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
   const int64_t n = source->num_items();
   if (progress) progress->SetTotal(n);
 
-  // Pass 1: every item, in parallel, keeping metadata and rejects only.
+  // Pass 1: every item, in parallel, keeping metadata and rejects only
+  // (with refine, the refined sequences go to the journal).
+  std::optional<ImportJournal> journal;
+  if (options.refine) journal.emplace(out);
   std::vector<std::vector<core::Sequence>> metadata(static_cast<size_t>(n));
   std::vector<std::vector<core::Reject>> rejects(static_cast<size_t>(n));
   tbb::parallel_for(int64_t{0}, n, [&](int64_t i) {
     ImportedItem item = ReadGuarded(*source, i);
+    if (journal) RefineItem(*source, options, journal->File(i), &item);
     for (core::Sequence& s : item.sequences) {
       s.num_frames = ResampledFrames(s.num_frames, s.fps, options.fps);
       if (NeedsResampling(s.fps, options.fps)) s.fps = options.fps;
@@ -366,6 +430,13 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
           current.assign(static_cast<size_t>(count), core::Sequence());
           tbb::parallel_for(int64_t{0}, count, [&](int64_t b) {
             const Origin& o = origins[static_cast<size_t>(k + b)];
+            if (journal) {  // refined in pass 1
+              core::Sequence s = formats::DatasetReader(journal->File(o.item))
+                                     .ReadSequence(static_cast<int64_t>(o.index));
+              s.label = meta.sequences[static_cast<size_t>(k + b)].label;
+              current[static_cast<size_t>(b)] = std::move(s);
+              return;
+            }
             ImportedItem item = source->Read(o.item);  // it read once already: it reads again
             if (o.index >= item.sequences.size())
               throw std::logic_error("import: " + source->item_name(o.item) +

@@ -46,6 +46,7 @@
 #include "core/sequence.h"
 #include "prep/ntu.h"
 #include "prep/ntu_skeleton.h"
+#include "refine/options.h"
 
 namespace dsag::prep {
 
@@ -86,6 +87,14 @@ struct ImportOptions {
   // auto, ntu-kinect y), auto (detected from the data, core/canonical.h:
   // the head above the feet), or y, -y, z, -z. The output is y up.
   std::string up;
+  // Refine every sequence (refine::RefineSequence with refine_options) after
+  // resampling: sources with rotations only. A sequence whose refinement
+  // fails is kept unrefined, or with refine_options.on_failure = reject
+  // becomes a refine_failed reject. The refined items wait in a journal
+  // folder beside the output (<out>.import-journal/, removed at the end), so
+  // each is refined once and memory stays bounded.
+  bool refine = false;
+  refine::RefineOptions refine_options;
   // Sequences shorter than this (after resampling) are rejected as too_short.
   int min_frames = 1;
   // ntu-kinect: the class table (names and actor counts by NTU action id);

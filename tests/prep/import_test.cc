@@ -553,6 +553,39 @@ TEST(Import, SameBytesWhateverTheThreadCount) {
   EXPECT_EQ(Slurp(dir.File("one.h5")), Slurp(dir.File("two.h5")));
 }
 
+TEST(Import, RefineRefinesEachSequenceOnceThroughAJournalThatIsRemoved) {
+  TempDir dir;
+  prep::ImportOptions o;
+  o.source = "amass";
+  o.in = FixturePath("import/amass");
+  o.fps = 30;
+  o.refine = true;
+  const core::Dataset d = Import(o, dir.File("refined.h5"));
+  ASSERT_EQ(d.sequences.size(), 2u);
+  for (const core::Sequence& s : d.sequences) {
+    EXPECT_EQ(s.columns.at("refine_method"), 1.0) << s.name;  // ceres
+    EXPECT_TRUE(s.columns.count("refine_p0_status")) << s.name;
+    EXPECT_EQ(s.fps, 30.0);
+  }
+  EXPECT_FALSE(fs::exists(dir.File("refined.h5.import-journal")));
+  // The same output as refining the imported file afterwards would give its frames.
+  o.refine = false;
+  const core::Dataset plain = Import(o, dir.File("plain.h5"));
+  EXPECT_EQ(plain.sequences[0].num_frames, d.sequences[0].num_frames);
+  EXPECT_FALSE(plain.sequences[0].columns.count("refine_method"));
+  // HumanAct12 (smpl24, no fingers) refines too.
+  prep::ImportOptions h;
+  h.source = "humanact12";
+  h.in = FixturePath("import/humanact12poses.pkl");
+  h.refine = true;
+  EXPECT_EQ(Import(h, dir.File("h.h5")).sequences.size(), 3u);
+  // Positions-only sources cannot be refined.
+  prep::ImportOptions n;
+  n.source = "ntu-kinect";
+  n.refine = true;
+  EXPECT_NE(n.Check().find("--refine needs rotations"), std::string::npos);
+}
+
 TEST(Import, OptionsAreChecked) {
   prep::ImportOptions o;
   o.source = "h37m";
