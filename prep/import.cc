@@ -229,31 +229,45 @@ void ListInputs(const std::string& in, const std::string& suffix, std::string* r
   }
 }
 
+namespace {
+
+// Entries of `folder` in name order, so that which of two links to one
+// folder is read does not depend on the file system's order.
+void ListSorted(const fs::path& folder, const fs::path& relative, const std::string& suffix, int depth,
+                std::set<std::string>* visited, std::vector<std::string>* files) {
+  std::error_code ec;
+  std::vector<fs::directory_entry> entries;
+  for (fs::directory_iterator it(folder, fs::directory_options::skip_permission_denied, ec), end;
+       !ec && it != end; it.increment(ec))
+    entries.push_back(*it);
+  if (ec) throw InputError(folder.string(), "", "cannot list the folder: " + ec.message());
+  std::sort(entries.begin(), entries.end(),
+            [](const fs::directory_entry& a, const fs::directory_entry& b) { return a.path() < b.path(); });
+  for (const fs::directory_entry& e : entries) {
+    const std::string name = e.path().filename().string();
+    if (e.is_directory(ec)) {
+      // A folder reached twice (a link loop, or two links to one folder) is
+      // read once; linked folders are followed to a bounded depth.
+      const fs::path canonical = fs::canonical(e.path(), ec);
+      if (!ec && depth < 32 && visited->insert(canonical.string()).second)
+        ListSorted(e.path(), relative / name, suffix, depth + 1, visited, files);
+      continue;
+    }
+    if (name.size() < suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+      continue;
+    if (e.is_regular_file(ec)) files->push_back((relative / name).generic_string());
+  }
+}
+
+}  // namespace
+
 std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std::string& suffix) {
   std::error_code ec;
   if (!fs::is_directory(root, ec))
     throw UsageError("import: --in '" + root + "' is not a folder");
+  std::set<std::string> visited = {fs::canonical(root, ec).string()};
   std::vector<std::string> files;
-  // Linked folders are followed (a corpus assembled from links is common),
-  // to a bounded depth so that a link loop ends.
-  fs::recursive_directory_iterator it(
-      root, fs::directory_options::skip_permission_denied | fs::directory_options::follow_directory_symlink,
-      ec);
-  const fs::recursive_directory_iterator end;
-  if (ec) throw InputError(root, "", "cannot list the folder: " + ec.message());
-  for (; it != end; it.increment(ec)) {
-    if (ec) throw InputError(root, "", "cannot list the folder: " + ec.message());
-    if (it.depth() > 32) {
-      it.disable_recursion_pending();
-      continue;
-    }
-    const std::string name = it->path().filename().string();
-    if (name.size() < suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
-      continue;
-    if (!it->is_regular_file(ec)) continue;
-    // Lexically: a file under a linked folder keeps the link's path.
-    files.push_back(it->path().lexically_relative(root).generic_string());
-  }
+  ListSorted(root, fs::path(), suffix, 0, &visited, &files);
   std::sort(files.begin(), files.end());
   if (files.empty())
     throw UsageError("import: no " + suffix + " file under '" + root + "' (searched recursively)");

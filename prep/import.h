@@ -201,8 +201,8 @@ std::string VoteUpAxis(const core::Skeleton& skeleton, size_t count,
 // the paths under it (ListFilesWithSuffix), or the file alone.
 void ListInputs(const std::string& in, const std::string& suffix, std::string* root,
                 std::vector<std::string>* files);
-// Files under `root` (recursively, linked folders followed to a depth of
-// 32) whose names end in `suffix`, as paths relative to root, sorted;
+// Files under `root` (recursively; linked folders followed, each folder
+// read once, to a depth of 32) whose names end in `suffix`, as paths relative to root, sorted;
 // UsageError when root is not a folder or holds no such file.
 std::vector<std::string> ListFilesWithSuffix(const std::string& root, const std::string& suffix);
 

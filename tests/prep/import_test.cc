@@ -586,6 +586,26 @@ TEST(Import, RefineRefinesEachSequenceOnceThroughAJournalThatIsRemoved) {
   EXPECT_NE(n.Check().find("--refine needs rotations"), std::string::npos);
 }
 
+TEST(Import, LinkedFoldersAreFollowedOnceAndAnEmptyFolderIsAnError) {
+  TempDir dir;
+  fs::create_directories(dir.File("in/a"));
+  fs::copy_file(FixturePath("import/amass/CMU/01/01_01_poses.npz"), dir.File("in/a/x_poses.npz"));
+  fs::create_directory_symlink("..", dir.File("in/a/loop"));              // a link loop
+  fs::create_directory_symlink(dir.File("in/a"), dir.File("in/b"));       // a second way in
+  fs::create_directories(dir.File("other"));
+  fs::copy_file(FixturePath("import/amass/KIT/3/walk_stageii.npz"), dir.File("other/w_stageii.npz"));
+  fs::create_directory_symlink(dir.File("other"), dir.File("in/c"));      // a linked corpus
+  const std::vector<std::string> files = prep::ListFilesWithSuffix(dir.File("in"), ".npz");
+  EXPECT_EQ(files, (std::vector<std::string>{"a/x_poses.npz", "c/w_stageii.npz"}));
+  fs::create_directories(dir.File("empty"));
+  try {
+    prep::ListFilesWithSuffix(dir.File("empty"), ".npz");
+    ADD_FAILURE() << "no error";
+  } catch (const core::UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("no .npz file under"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Import, OptionsAreChecked) {
   prep::ImportOptions o;
   o.source = "h37m";
