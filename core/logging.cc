@@ -1,5 +1,7 @@
 #include "core/logging.h"
 
+#include <exception>
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -45,7 +47,7 @@ std::string ProgressBarOptions::Check() const {
 }
 
 ProgressBar::ProgressBar(ProgressBarOptions options)
-    : options_(std::move(options)), start_(Clock::now()) {
+    : options_(std::move(options)), start_(Clock::now()), uncaught_at_start_(std::uncaught_exceptions()) {
   const std::string reason = options_.Check();
   if (!reason.empty()) throw UsageError("ProgressBarOptions: " + reason);
   total_ = options_.total;
@@ -57,7 +59,13 @@ ProgressBar::ProgressBar(ProgressBarOptions options)
   next_report_s_ = mode_ == ProgressBarOptions::Mode::kLog ? options_.log_interval_s : 0.0;
 }
 
-ProgressBar::~ProgressBar() { Finish(); }
+ProgressBar::~ProgressBar() {
+  if (std::uncaught_exceptions() > uncaught_at_start_) {
+    finished_ = true;  // unwinding: the error says what happened
+    return;
+  }
+  Finish();
+}
 
 double ProgressBar::Elapsed() const {
   return std::chrono::duration<double>(Clock::now() - start_).count();

@@ -48,7 +48,9 @@ class ProgressBar {
  public:
   // Throws UsageError for invalid options.
   explicit ProgressBar(ProgressBarOptions options);
-  // Finishes the bar if Finish() was not called.
+  // Finishes the bar if Finish() was not called, unless an exception is
+  // leaving the scope: a failed command shows its error, not a last
+  // progress line before it.
   ~ProgressBar();
   ProgressBar(const ProgressBar&) = delete;
   ProgressBar& operator=(const ProgressBar&) = delete;
@@ -84,6 +86,7 @@ class ProgressBar {
   std::atomic<int64_t> total_{0};
   std::atomic<double> next_report_s_{0.0};
   std::atomic<bool> finished_{false};
+  int uncaught_at_start_ = 0;  // std::uncaught_exceptions() when constructed
   std::mutex draw_mutex_;
   size_t last_width_ = 0;  // Guarded by draw_mutex_.
   mutable std::mutex note_mutex_;

@@ -67,6 +67,21 @@ Vector3d Heel(const Pose& p, int side) {
   return p.At(side > 0 ? kLeftAnkle : kRightAnkle, 0.0, -0.030, -0.035);
 }
 
+// Both eyes and ears, then each foot's big toe, small toe and heel: the run
+// both OpenPose-style lists share.
+void PutEyesEarsFeet(const Pose& p, std::vector<float>* out) {
+  Put(out, Eye(p, -1));
+  Put(out, Eye(p, 1));
+  Put(out, Ear(p, -1));
+  Put(out, Ear(p, 1));
+  Put(out, BigToe(p, 1));
+  Put(out, SmallToe(p, 1));
+  Put(out, Heel(p, 1));
+  Put(out, BigToe(p, -1));
+  Put(out, SmallToe(p, -1));
+  Put(out, Heel(p, -1));
+}
+
 }  // namespace
 
 std::vector<float> ExposeJoints(const PosedSmplx& body) {
@@ -74,16 +89,7 @@ std::vector<float> ExposeJoints(const PosedSmplx& body) {
   std::vector<float> out(body.positions, body.positions + 55 * 3);
   out.reserve(kExposeJoints * 3);
   Put(&out, Nose(p));
-  Put(&out, Eye(p, -1));
-  Put(&out, Eye(p, 1));
-  Put(&out, Ear(p, -1));
-  Put(&out, Ear(p, 1));
-  Put(&out, BigToe(p, 1));
-  Put(&out, SmallToe(p, 1));
-  Put(&out, Heel(p, 1));
-  Put(&out, BigToe(p, -1));
-  Put(&out, SmallToe(p, -1));
-  Put(&out, Heel(p, -1));
+  PutEyesEarsFeet(p, &out);
   for (int hand = 0; hand < 2; ++hand)
     for (int f = 0; f < 5; ++f) Put(&out, p.Tip(kLeftTipParents[f] + 15 * hand));
   // Brows: five points per side, inner to outer.
@@ -126,16 +132,7 @@ std::vector<float> SpinJoints(const PosedSmplx& body) {
   Put(&out, p.P(kPelvis));
   for (int j : {kRightHip, kRightKnee, kRightAnkle, kLeftHip, kLeftKnee, kLeftAnkle})
     Put(&out, p.P(j));
-  Put(&out, Eye(p, -1));
-  Put(&out, Eye(p, 1));
-  Put(&out, Ear(p, -1));
-  Put(&out, Ear(p, 1));
-  Put(&out, BigToe(p, 1));
-  Put(&out, SmallToe(p, 1));
-  Put(&out, Heel(p, 1));
-  Put(&out, BigToe(p, -1));
-  Put(&out, SmallToe(p, -1));
-  Put(&out, Heel(p, -1));
+  PutEyesEarsFeet(p, &out);
   // SPIN's extra joints (LSP, MPII, H36M).
   for (int j : {kRightAnkle, kRightKnee, kRightHip, kLeftHip, kLeftKnee, kLeftAnkle, kRightWrist,
                 kRightElbow, kRightShoulder, kLeftShoulder, kLeftElbow, kLeftWrist})

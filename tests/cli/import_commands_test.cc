@@ -97,6 +97,12 @@ TEST(ImportCommand, UsageMistakesAreNamed) {
                  dir.File("x.h5")})
                 .find("import/ntu"),
             std::string::npos);
+  // A failed run shows its error, not a last progress line before it.
+  fs::create_directories(dir.File("empty"));
+  const std::string empty = err({"import", "--source", "amass", "--in", dir.File("empty"), "--out",
+                                 dir.File("x.h5")});
+  EXPECT_NE(empty.find("no .npz file under"), std::string::npos) << empty;
+  EXPECT_EQ(empty.find("import 0"), std::string::npos) << empty;
   // Writing over the input is refused before anything is read.
   const std::string copy = dir.File("in.pkl");
   fs::copy_file(FixturePath("import/humanact12poses.pkl"), copy);
