@@ -431,7 +431,7 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
   provenance.source = options.source;
   meta.provenance = provenance;
 
-  // Pass 2: the frames, a block of sequences at a time, read in parallel.
+  // Pass 2: the frames, a block of sequences at a time, its items read in parallel.
   const int64_t block = 64;
   std::vector<core::Sequence> current;
   int64_t current_start = -1;
@@ -442,23 +442,35 @@ ImportReport RunImport(const ImportOptions& options_in, const std::string& out,
           current_start = k;
           const int64_t count = std::min<int64_t>(block, static_cast<int64_t>(origins.size()) - k);
           current.assign(static_cast<size_t>(count), core::Sequence());
-          tbb::parallel_for(int64_t{0}, count, [&](int64_t b) {
-            const Origin& o = origins[static_cast<size_t>(k + b)];
-            if (journal) {  // refined in pass 1
-              core::Sequence s = formats::DatasetReader(journal->File(o.item))
-                                     .ReadSequence(static_cast<int64_t>(o.index));
+          // Each item of the block is read once, however many of its
+          // sequences (BABEL clips of one file) the block holds.
+          std::map<int64_t, std::vector<int64_t>> slots;  // item -> positions in the block
+          for (int64_t b = 0; b < count; ++b) slots[origins[static_cast<size_t>(k + b)].item].push_back(b);
+          const std::vector<std::pair<int64_t, std::vector<int64_t>>> items(slots.begin(), slots.end());
+          tbb::parallel_for(size_t{0}, items.size(), [&](size_t u) {
+            const int64_t item_index = items[u].first;
+            std::optional<formats::DatasetReader> refined;
+            ImportedItem item;
+            if (journal) {
+              refined.emplace(journal->File(item_index));  // refined in pass 1
+            } else {
+              item = source->Read(item_index);  // it read once already: it reads again
+            }
+            for (const int64_t b : items[u].second) {
+              const Origin& o = origins[static_cast<size_t>(k + b)];
+              core::Sequence s;
+              if (refined) {
+                s = refined->ReadSequence(static_cast<int64_t>(o.index));
+              } else {
+                if (o.index >= item.sequences.size())
+                  throw std::logic_error("import: " + source->item_name(o.item) +
+                                         " gave fewer sequences on its second reading");
+                s = std::move(item.sequences[o.index]);
+                ResampleImported(source->skeleton(), source->has_rotations(), options.fps, &s);
+              }
               s.label = meta.sequences[static_cast<size_t>(k + b)].label;
               current[static_cast<size_t>(b)] = std::move(s);
-              return;
             }
-            ImportedItem item = source->Read(o.item);  // it read once already: it reads again
-            if (o.index >= item.sequences.size())
-              throw std::logic_error("import: " + source->item_name(o.item) +
-                                     " gave fewer sequences on its second reading");
-            core::Sequence s = std::move(item.sequences[o.index]);
-            ResampleImported(source->skeleton(), source->has_rotations(), options.fps, &s);
-            s.label = meta.sequences[static_cast<size_t>(k + b)].label;
-            current[static_cast<size_t>(b)] = std::move(s);
           });
         }
         const core::Sequence& s = current[static_cast<size_t>(k - current_start)];
