@@ -33,6 +33,18 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(GIF REQUIRED)  # giflib: animated GIFs of render
 if(DSAG_WITH_TORCH)
   find_package(Torch REQUIRED)
+  # Data-parallel training (model/distributed.cc) needs c10d's Gloo headers;
+  # Debian's libtorch is built with libgloo-dev. Without them dsag trains in
+  # one process and refuses a launcher's WORLD_SIZE > 1.
+  find_package(Gloo CONFIG QUIET)
+  find_path(DSAG_C10D_GLOO_HEADER torch/csrc/distributed/c10d/ProcessGroupGloo.hpp
+            HINTS ${TORCH_INCLUDE_DIRS})
+  if(Gloo_FOUND AND DSAG_C10D_GLOO_HEADER)
+    set(DSAG_WITH_GLOO ON)
+  else()
+    set(DSAG_WITH_GLOO OFF)
+    message(STATUS "dsag: no Gloo (libgloo-dev): data-parallel training is off")
+  endif()
 endif()
 
 # Build provenance: the git revision is written into every output file.

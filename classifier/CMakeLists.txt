@@ -4,10 +4,15 @@
 dsag_library(classifier_base SOURCES graph.cc arch.cc input.cc DEPS dsag_core)
 if(DSAG_WITH_TORCH)
   dsag_library(classifier
-    SOURCES ctrgcn.cc checkpoint.cc data.cc train.cc
+    SOURCES ctrgcn.cc checkpoint.cc data.cc train.cc extractor.cc distributed.cc
     DEPS dsag_classifier_base dsag_core dsag_formats TBB::tbb nlohmann_json::nlohmann_json
          ${TORCH_LIBRARIES})
   target_precompile_headers(dsag_classifier PRIVATE <torch/torch.h>)
+  # Data-parallel training (distributed.cc): c10d's Gloo engine, when found.
+  if(DSAG_WITH_GLOO)
+    target_link_libraries(dsag_classifier PRIVATE gloo)
+    target_compile_definitions(dsag_classifier PRIVATE DSAG_WITH_GLOO=1)
+  endif()
   # The eval path's batched small matrix products call OpenBLAS directly.
   find_path(DSAG_OPENBLAS_INCLUDE_DIR cblas.h
             PATH_SUFFIXES openblas-pthread openblas x86_64-linux-gnu/openblas-pthread REQUIRED)

@@ -89,7 +89,7 @@ void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uin
   const size_t frame_stride = static_cast<size_t>(in.actors) * V * 3;
   const int cj = std::min(tr.center_joint, V - 1);
   const float* origin = in.data + static_cast<size_t>(cj) * 3;
-  const double o[3] = {origin[0], origin[1], origin[2]};
+  const double o[3] = {tr.center ? origin[0] : 0.0f, tr.center ? origin[1] : 0.0f, tr.center ? origin[2] : 0.0f};
 
   // Resize `length` frames to T: linear, align_corners=False, as
   // F.interpolate computes source positions (clamped at 0).

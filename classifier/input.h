@@ -18,6 +18,7 @@ struct InputTransform {
   int window = 64;          // T of the sample
   int num_person = 2;       // M; actors beyond it are dropped, missing ones zero
   int center_joint = 1;     // actor 1's joint the sample is centred on, at its first frame
+  bool center = true;       // false: the joints as they are (an extractor that centres itself)
   // Training crop: a ratio drawn uniformly in [crop_min, crop_max] of the
   // frames, never below `window` frames (nor above all of them); evaluation
   // takes the centred crop_eval ratio. Then linear resize to `window`

@@ -1,5 +1,6 @@
 #include "classifier/train.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -11,7 +12,9 @@
 #include <numeric>
 #include <random>
 
+#include "classifier/distributed.h"
 #include "core/error.h"
+#include "core/launcher.h"
 #include "core/logging.h"
 #include "core/version.h"
 #include "formats/config.h"
@@ -151,7 +154,8 @@ std::string TrainOptions::Check() const {
 
 TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const std::string& out,
                              bool resume, const std::string& config_yaml,
-                             const std::function<void(const EpochLog&)>& on_epoch) {
+                             const std::function<void(const EpochLog&)>& on_epoch,
+                             const std::shared_ptr<ProcessGroup>& group_in) {
   if (const std::string why = o.Check(); !why.empty()) throw core::UsageError("classifier config: " + why);
   TrainSummary summary;
 
@@ -201,6 +205,9 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
                    {"dropped_classes", summary.dropped_classes},
                    {"config", config_yaml}};
 
+  const std::shared_ptr<ProcessGroup> group = group_in ? group_in : ProcessGroup::Join(core::LaunchInfo());
+  const int world = group->world_size(), rank = group->rank();
+  const bool main_rank = group->is_main();
   torch::manual_seed(static_cast<uint64_t>(o.seed));
   CtrGcn model = MakeNetwork(info);
   torch::optim::SGD optimizer(model->parameters(), torch::optim::SGDOptions(o.base_lr)
@@ -232,6 +239,15 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
                              " epochs, more than --epochs " + std::to_string(o.epochs));
     spdlog::info("resuming after epoch {}", start_epoch);
   }
+  if (world > 1) {
+    // Every rank starts from rank 0's weights, whatever it read.
+    std::vector<torch::Tensor> state;
+    for (auto& p : model->parameters()) state.push_back(p.data());
+    for (auto& b : model->buffers()) state.push_back(b);
+    group->Broadcast(state);
+    info.training["ranks"] = world;
+    info.training["launcher"] = group->info().launcher;
+  }
 
   const auto save = [&](const std::string& path, bool with_optimizer) {
     ClassifierInfo i = info;
@@ -246,25 +262,31 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
   };
   if (o.epochs == 0) {
     model->eval();
-    save(out, false);
+    if (main_rank) save(out, false);
+    group->Barrier();
     return summary;
   }
 
-  const int64_t batches_per_epoch =
-      std::max<int64_t>(1, static_cast<int64_t>(train_items.size()) / o.batch_size);
+  // Each rank's shard holds the same count (core::ShardOfRank), so every
+  // rank runs the same steps.
+  const int64_t per_rank = (static_cast<int64_t>(train_items.size()) + world - 1) / world;
+  const int64_t batches_per_epoch = std::max<int64_t>(1, per_rank / o.batch_size);
   core::ProgressBarOptions bar_options;
-  bar_options.label = "train";
+  bar_options.label = world > 1 ? fmt::format("train (rank 0 of {})", world) : "train";
   bar_options.total = batches_per_epoch * (o.epochs - start_epoch);
+  if (!main_rank) bar_options.mode = core::ProgressBarOptions::Mode::kOff;
   core::ProgressBar bar(bar_options);
   for (int epoch = start_epoch; epoch < o.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
-    torch::manual_seed(static_cast<uint64_t>(o.seed) * 1000003ull + epoch + 1);
+    torch::manual_seed(static_cast<uint64_t>(o.seed) * 1000003ull + epoch + 1 +
+                       static_cast<uint64_t>(rank) * 0x9E3779B97F4A7C15ull);  // rank 0: a one-process run's
     const double lr = LearningRate(o, epoch);
     for (auto& group : optimizer.param_groups())
       static_cast<torch::optim::SGDOptions&>(group.options()).lr(lr);
     std::vector<int64_t> order = train_items;
     std::mt19937_64 rng(SampleKey(static_cast<uint64_t>(o.seed), epoch, -1));
     std::shuffle(order.begin(), order.end(), rng);
+    if (world > 1) order = core::ShardOfRank(order, rank, world);
     model->train();
     double loss_sum = 0;
     int64_t correct = 0, seen = 0;
@@ -279,18 +301,27 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
       const Output y = model->Forward(batch.x);
       torch::Tensor loss = torch::nn::functional::cross_entropy(y.logits, batch.y);
       loss.backward();
+      group->AverageGradients(model->parameters());
       optimizer.step();
       loss_sum += loss.item<double>() * items.size();
       correct += y.logits.argmax(1).eq(batch.y).sum().item<int64_t>();
       seen += static_cast<int64_t>(items.size());
       bar.Increment();
     }
+    if (world > 1) {
+      // The epoch's training numbers over every rank's rows.
+      const std::vector<double> v = group->Sum({loss_sum, static_cast<double>(correct), static_cast<double>(seen)});
+      loss_sum = v[0];
+      correct = static_cast<int64_t>(v[1]);
+      seen = static_cast<int64_t>(v[2]);
+    }
     EpochLog e;
     e.epoch = epoch + 1;
     e.lr = lr;
     e.train_loss = loss_sum / seen;
     e.train_accuracy = static_cast<double>(correct) / seen;
-    e.val_accuracy = Accuracy(*model, set, val_items, class_of_label, info.transform, 32);
+    // Rank 0 validates (its batch-norm statistics are the ones saved).
+    e.val_accuracy = main_rank ? Accuracy(*model, set, val_items, class_of_label, info.transform, 32) : 0.0;
     e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     summary.log.push_back(e);
     // Best on validation, the later epoch on ties (a small validation part
@@ -302,16 +333,20 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
       summary.best_epoch = e.epoch;
       summary.best_val_accuracy = val_items.empty() ? e.train_accuracy : e.val_accuracy;
       model->eval();
-      save(out, false);
+      if (main_rank) save(out, false);
     }
     model->eval();
-    save(last_path, true);
-    WriteLogCsv(stem + ".log.csv", summary.log);
+    if (main_rank) {
+      save(last_path, true);
+      WriteLogCsv(stem + ".log.csv", summary.log);
+    }
+    group->Barrier();  // the checkpoint is whole before any rank goes on
     spdlog::info("epoch {}/{}: lr {:.4g} loss {:.4f} train {:.3f} val {:.3f} ({:.1f} s)", e.epoch,
                  o.epochs, e.lr, e.train_loss, e.train_accuracy, e.val_accuracy, e.seconds);
     if (on_epoch) on_epoch(e);
   }
   bar.Finish();
+  if (!main_rank) return summary;
   // The best epoch's sidecar carries the whole run's log too.
   LoadedClassifier best = LoadClassifier(out);
   best.info.results["epochs_done"] = static_cast<int>(summary.log.size());

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,8 @@ class ConfigBinder;
 }
 
 namespace dsag::classifier {
+
+class ProcessGroup;  // classifier/distributed.h
 
 // configs/classifier.yaml binds onto this; every default is the CPU-sized
 // ctrgcn-lite schedule (configs/classifier_ctrgcn.yaml has the paper's).
@@ -69,9 +72,14 @@ struct TrainSummary {
 // best validation epoch, `<stem>.last.pt` (+ sidecar, + optimizer state) every
 // epoch. With `resume`, continues from `<stem>.last.*`: the same weights as an
 // uninterrupted run. `on_epoch` is called after each epoch (log row).
+// Data-parallel with `group` of more than one rank (classifier/distributed.h):
+// each rank trains on its shard of every epoch (batch_size rows per rank and
+// step), gradients are averaged over ranks; rank 0 alone validates and writes
+// the files (the others wait for it at each epoch's end).
 TrainSummary TrainClassifier(const MotionSet& train_set, const TrainOptions& options,
                              const std::string& out, bool resume, const std::string& config_yaml,
-                             const std::function<void(const EpochLog&)>& on_epoch = nullptr);
+                             const std::function<void(const EpochLog&)>& on_epoch = nullptr,
+                             const std::shared_ptr<ProcessGroup>& group = nullptr);
 
 // For each dataset label of `set`, the classifier's output class with the
 // same source id (by name where the ids are unknown); InputError naming the

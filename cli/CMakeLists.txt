@@ -1,9 +1,9 @@
 # cli/: the dsag front end and its two companions (see cli/main.cc and
 # docs/DEVELOPING.md). A command lives in the executable that links only what
 # it needs, so `dsag inspect` never loads libtorch or OpenCV's codecs.
-add_library(dsag_cli_common STATIC common.cc companion.cc output_guard.cc)
+add_library(dsag_cli_common STATIC common.cc companion.cc output_guard.cc canonical_options.cc)
 target_link_libraries(dsag_cli_common PUBLIC
-  dsag_compile_options dsag_core CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb spdlog::spdlog)
+  dsag_compile_options dsag_core dsag_formats CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb spdlog::spdlog)
 
 # dsag: the front end, the C++ runtime only (--help in about a millisecond).
 add_executable(dsag main.cc companion.cc)

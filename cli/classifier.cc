@@ -8,16 +8,21 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <optional>
 
 #include "classifier/arch.h"
 #include "classifier/checkpoint.h"
 #include "classifier/ctrgcn.h"
+#include "classifier/distributed.h"
 #include "classifier/graph.h"
 #include "classifier/train.h"
+#include "cli/canonical_options.h"
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/output_guard.h"
 #include "core/error.h"
+#include "core/launcher.h"
 #include "core/skeleton.h"
 #include "core/version.h"
 #include "formats/config.h"
@@ -130,7 +135,13 @@ int Train(const TrainCli& c) {
   if (c.device != "cpu")
     throw core::UsageError("--device " + c.device + ": training on CUDA is not implemented yet (cpu only)");
   CheckOutputPath(c.out, "--out");
-  const OutputGuard guard({{c.out, "--out"}}, {{c.data, "--data"}, {c.config, "--config"}});
+  // Data-parallel under torchrun or SLURM (docs/MODEL.md): rank 0 alone
+  // owns and writes the outputs; the others read them for --resume.
+  const core::LaunchInfo launch = core::LaunchInfoFromEnvironment();
+  std::optional<OutputGuard> guard;
+  if (launch.rank == 0)
+    guard.emplace(std::vector<GuardedOutput>{{c.out, "--out"}},
+                  std::vector<GuardedInput>{{c.data, "--data"}, {c.config, "--config"}});
   classifier::TrainOptions o;
   formats::ConfigBinder binder;
   o.Bind(&binder);
@@ -148,9 +159,12 @@ int Train(const TrainCli& c) {
   if (split.part == formats::SplitPart::kTest)
     throw core::UsageError("--split " + c.split + ": a classifier trains on a training part, never on a test split");
   const MotionSet train_set(c.data, split);
+  const std::shared_ptr<classifier::ProcessGroup> group = classifier::ProcessGroup::Join(launch);
   spdlog::info("training {} on {} sequences of {} ({})", o.arch, train_set.size(), c.data,
                split.name.empty() ? std::string("all") : split.ToString());
-  const classifier::TrainSummary summary = classifier::TrainClassifier(train_set, o, c.out, c.resume, yaml);
+  const classifier::TrainSummary summary =
+      classifier::TrainClassifier(train_set, o, c.out, c.resume, yaml, nullptr, group);
+  if (!group->is_main()) return kExitOk;  // rank 0 tests and reports
 
   // Test accuracy of the best and the last epoch, for the sidecar.
   const std::string stem = classifier::RunStem(c.out);
@@ -158,6 +172,7 @@ int Train(const TrainCli& c) {
   report["out"] = c.out;
   report["arch"] = o.arch;
   report["train_samples"] = summary.train_samples;
+  report["ranks"] = launch.world_size;
   report["val_samples"] = summary.val_samples;
   report["epochs"] = o.epochs;
   report["best_epoch"] = summary.best_epoch;
@@ -232,6 +247,7 @@ int Train(const TrainCli& c) {
 // ---------------------------------------------------------------- eval / features
 struct EvalCli {
   std::string data, split = "xsub", model, out, features, logits, labels, lengths;
+  CanonicalOptions canonical;  // --up, --units of NumPy joints
   bool json = false;
   bool split_given = false;
 };
@@ -247,6 +263,7 @@ MotionSet OpenEvalSet(const EvalCli& c, const ClassifierInfo& info) {
   MotionSet set = MotionSet::Open(
       {c.data, {}, c.labels, c.lengths, "--data", /*key=*/"", /*labels_optional=*/false});
   set.AdoptClassTable(info.class_names, info.class_source_ids, "the classifier " + c.model);
+  ApplyCanonical(&set, c.canonical);
   return set;
 }
 
@@ -438,6 +455,7 @@ int RunClassifier(int argc, char** argv) {
     sub->add_option("--lengths", c->lengths, "Frame counts (N,) .npy of a joints .npy")
         ->check(CLI::ExistingFile);
     sub->add_option("--model", c->model, "Classifier NAME.pt (with NAME.json)")->required();
+    AddCanonicalOptions(sub, &c->canonical);
     sub->add_flag("--json", c->json, "Print one JSON object");
     AddCommonOptions(sub, &common);
   };

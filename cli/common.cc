@@ -87,6 +87,9 @@ int RunCommand(CLI::App& app, int argc, char** argv, const std::function<int()>&
   } catch (const core::UsageError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const core::PeerError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInternal;
   } catch (const core::EnvironmentError& e) {
     // The machine failed, not the input: exit 2; the previous output is intact.
     std::cerr << "error: " << e.what() << "; a previous complete output is intact: free space (or fix the device) and run "

@@ -7,13 +7,16 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 
 #include "classifier/checkpoint.h"
+#include "classifier/distributed.h"
 #include "cli/commands.h"
 #include "cli/generator.h"
 #include "cli/common.h"
 #include "cli/output_guard.h"
 #include "core/error.h"
+#include "core/launcher.h"
 #include "core/version.h"
 #include "formats/config.h"
 #include "formats/dataset.h"
@@ -116,11 +119,20 @@ int Train(const TrainCli& c) {
   if (c.out.empty()) throw core::UsageError("--out must name the run folder");
   std::string yaml;
   const model::DsagConfig config = BindConfig(c, &yaml);
-  if (fs::exists(fs::path(c.out) / "last.pt") && !c.resume)
+  // Data-parallel under torchrun or SLURM (docs/MODEL.md): rank 0 alone
+  // owns and writes the run folder; the other ranks read it for --resume.
+  const core::LaunchInfo launch = core::LaunchInfoFromEnvironment();
+  const bool main_rank = launch.rank == 0;
+  if (main_rank && fs::exists(fs::path(c.out) / "last.pt") && !c.resume)
     throw core::UsageError("--out " + c.out + " holds a training run (last.pt); pass --resume to continue it, or another --out");
-  const OutputGuard guard({{c.out, "--out", /*folder=*/true}},
-                          {{c.data, "--data"}, {c.init_from, "--init-from"},
-                           {fs::exists(c.config) ? c.config : std::string(), "--config"}});
+  std::optional<OutputGuard> guard;
+  if (main_rank)
+    guard.emplace(std::vector<GuardedOutput>{{c.out, "--out", /*folder=*/true}},
+                  std::vector<GuardedInput>{{c.data, "--data"}, {c.init_from, "--init-from"},
+                                                  {fs::exists(c.config) ? c.config : std::string(), "--config"}});
+  // Every rank meets the others before reading data: a rank whose peers
+  // never come leaves nothing behind.
+  const std::shared_ptr<classifier::ProcessGroup> group = classifier::ProcessGroup::Join(launch);
 
   formats::SplitSelector split;
   if (!c.split.empty() && c.split != "all") {
@@ -130,7 +142,7 @@ int Train(const TrainCli& c) {
     split.part = formats::SplitPart::kTrain;
   }
   const formats::DatasetReader reader(c.data);
-  MakeOutputFolder(c.out, "--out");  // after the data opened: no empty run folder for a typo
+  if (main_rank) MakeOutputFolder(c.out, "--out");  // after the data opened: no empty run folder for a typo
   std::vector<int64_t> items;
   if (split.name.empty()) {
     for (int64_t i = 0; i < reader.num_sequences(); ++i) items.push_back(i);
@@ -160,7 +172,9 @@ int Train(const TrainCli& c) {
   r.dataset_checksum = formats::MotionSet::Open(spec).ContentChecksum();
   spdlog::info("training DSAG ({}) on {} sequences of {} ({})", c.config, r.sequences.size(), c.data, r.split);
   const fs::path dir(c.out);
+  r.group = group;
   const model::TrainResult result = model::TrainGenerator(r, [&](const model::EpochRow&) {});
+  if (!main_rank) return kExitOk;  // rank 0 reports
   WriteLossChart((dir / "loss.png").string(),
                  result.log);
   nlohmann::ordered_json report = {{"out", c.out},
@@ -170,7 +184,8 @@ int Train(const TrainCli& c) {
                                    {"chart", (dir / "loss.png").string()},
                                    {"samples", result.samples},
                                    {"parameters", result.parameters},
-                                   {"epochs", static_cast<int>(result.log.size())}};
+                                   {"epochs", static_cast<int>(result.log.size())},
+                                   {"ranks", launch.world_size}};
   if (!result.log.empty()) {
     report["final_loss"] = result.log.back().loss;
     report["samples_per_second"] = result.log.back().samples_per_second;
@@ -190,10 +205,15 @@ int Train(const TrainCli& c) {
 struct GenerateCli {
   std::string checkpoint, out, like, split = "xsub:test";
   std::vector<std::string> classes;
-  int per_class = 0, batch_size = 100;
+  int per_class = 0, batch_size = 100, replications = 1;
   int64_t seed = 0;
   bool json = false;
 };
+
+// Replication r's seed: the seed itself for r = 0, then a Weyl sequence.
+uint64_t ReplicationSeed(uint64_t seed, int r) {
+  return seed + static_cast<uint64_t>(r) * 0x9E3779B97F4A7C15ull;
+}
 
 int Generate(const GenerateCli& c) {
   if (c.out.empty()) throw core::UsageError("--out must name the generated set (.h5)");
@@ -235,29 +255,46 @@ int Generate(const GenerateCli& c) {
     std::stable_sort(labels.begin(), labels.end());
   }
   if (labels.empty()) throw core::UsageError("nothing to generate (no class chosen)");
-  model::GenerateRequest req;
-  req.labels = labels;
-  req.seed = static_cast<uint64_t>(c.seed);
-  req.batch_size = c.batch_size;
+  if (static_cast<int64_t>(labels.size()) * c.replications > 100000000)
+    throw core::UsageError(fmt::format("{} sequences x {} replications: at most 100000000 in one set",
+                                       labels.size(), c.replications));
   core::Dataset ds;
   ds.skeleton = info.skeleton;
   ds.class_names = info.class_names;
   ds.class_source_ids = info.class_source_ids;
-  ds.sequences = model::Generate(g, req);
-  const std::string cfg = fmt::format("checkpoint: {}\nseed: {}\nsequences: {}\n{}", c.checkpoint, c.seed,
-                                      labels.size(), c.like.empty() ? fmt::format("per_class: {}\n", c.per_class)
-                                                                    : fmt::format("like: {}\nsplit: {}\n", c.like, c.split));
+  // Replication r has its own seed (r = 0: --seed itself, so its sequences
+  // are those of a run without --replications), numbers its rows r + 1 in
+  // the replication column and prefixes their names with rNN_.
+  for (int r = 0; r < c.replications; ++r) {
+    model::GenerateRequest req;
+    req.labels = labels;
+    req.seed = ReplicationSeed(static_cast<uint64_t>(c.seed), r);
+    req.batch_size = c.batch_size;
+    std::vector<core::Sequence> part = model::Generate(g, req);
+    for (core::Sequence& q : part) {
+      if (c.replications > 1) {
+        q.replication = r + 1;
+        q.name = fmt::format("r{:02d}_{}", r + 1, q.name);
+      }
+      ds.sequences.push_back(std::move(q));
+    }
+  }
+  const std::string cfg = fmt::format("checkpoint: {}\nseed: {}\nreplications: {}\nsequences: {}\n{}", c.checkpoint,
+                                      c.seed, c.replications, ds.sequences.size(),
+                                      c.like.empty() ? fmt::format("per_class: {}\n", c.per_class)
+                                                     : fmt::format("like: {}\nsplit: {}\n", c.like, c.split));
   ds.provenance = core::MakeProvenance("generated", "dsag generate --checkpoint " + c.checkpoint, cfg);
   formats::WriteDataset(c.out, ds);
   int64_t frames = 0;
   for (const auto& q : ds.sequences) frames += q.num_frames;
   const nlohmann::ordered_json report = {{"out", c.out}, {"sequences", ds.sequences.size()},
                                          {"frames", frames}, {"classes", std::count(chosen.begin(), chosen.end(), true)},
-                                         {"seed", c.seed}};
+                                         {"replications", c.replications}, {"seed", c.seed}};
   if (c.json)
     PrintJson(report);
   else
-    std::cout << fmt::format("wrote {}: {} sequences, {} frames\n", c.out, ds.sequences.size(), frames);
+    std::cout << fmt::format("wrote {}: {} sequences, {} frames{}\n", c.out, ds.sequences.size(), frames,
+                             c.replications > 1 ? fmt::format(", {} replications", c.replications) : "");
   return kExitOk;
 }
 
@@ -329,6 +366,11 @@ int RunGenerate(int argc, char** argv) {
   app.add_option("--split", c.split, "With --like: xsub:test | xset:test | NAME[:part]")->capture_default_str();
   app.add_option("--classes", c.classes, "Only these classes (names or source ids)")->delimiter(',');
   app.add_option("--seed", c.seed, "Seed")->capture_default_str()->check(WholeAtLeast(0));
+  app.add_option("--replications", c.replications,
+                 "Independent sets of the same classes and counts, one per score replication "
+                 "(metrics score draws replication r from set r)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   app.add_option("--batch-size", c.batch_size, "Sequences per decoder pass")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_flag("--json", c.json, "Print one JSON object");
   return RunCommand(app, argc, argv, [&] {

@@ -131,12 +131,19 @@ int RunMetrics(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   score_app->add_option("--classifier", score.classifier, "Trained classifier .pt (sidecar .json beside it)")
       ->check(CLI::ExistingFile);
+  AddCanonicalOptions(score_app, &score.canonical);
+  score_app->add_option("--extractor", score.extractor,
+                        "Instead of --classifier: a TorchScript module returning (logits, features), "
+                        "its .json beside it (docs/CLASSIFIER.md)")
+      ->check(CLI::ExistingFile);
   score_app->add_option("--out", score.out, "Folder for metrics.json, .md, .csv, per_class.csv, per_class_fid.png")
       ->required();
   score_app->add_option("--preset", score.preset, "Per-class counts: ntu|uestc (300), humanact12|h36m (test counts)")
       ->check(CLI::IsMember({"ntu", "uestc", "humanact12", "h36m"}));
   score_app->add_option("--per-class", score.per_class, "Generated samples drawn per class (overrides --preset)");
-  score_app->add_option("--repeats", score.options.repeats, "Replications R");
+  CLI::Option* repeats = score_app->add_option(
+      "--repeats", score.options.repeats,
+      "Replications R (default 20; a generated set of R replications: its R)");
   score_app->add_option("--seed", score.options.seed, "Seed of the draws (docs/METRICS.md)");
   score_app->add_option("--mmd-variant", score.mmd_variant, "dsag (release) or sagcn")
       ->check(CLI::IsMember({"dsag", "sagcn"}));
@@ -177,6 +184,7 @@ int RunMetrics(int argc, char** argv) {
     Runtime runtime(common);
     if (score_app->parsed()) {
       score.tolerance = ParseTolerance(tolerance);
+      score.repeats_given = repeats->count() > 0;
       score.json = json;
       score.quiet = common.quiet;
       score.command_line = CommandLine(argc, argv);

@@ -20,6 +20,7 @@
 #include "metrics/saved_real.h"
 #ifdef DSAG_WITH_TORCH
 #include "classifier/checkpoint.h"
+#include "classifier/extractor.h"
 #include "classifier/train.h"
 #include "render/chart.h"
 #include "render/renderer.h"
@@ -52,15 +53,22 @@ std::string DefaultCacheDir() {
 }
 
 #ifdef DSAG_WITH_TORCH
+// The built-in classifier (--classifier) or a TorchScript module
+// (--extractor): `info` holds the classes, skeleton and transform either way.
 struct Extractor {
   classifier::LoadedClassifier clf;
+  std::optional<classifier::ScriptExtractor> script;
   std::string path, checksum;
+  const classifier::ClassifierInfo& info() const { return script ? script->info() : clf.info; }
 };
 
-Extractor LoadExtractor(const std::string& path) {
+Extractor LoadExtractor(const std::string& path, bool torchscript) {
   Extractor e;
   e.path = path;
-  e.clf = classifier::LoadClassifier(path);
+  if (torchscript)
+    e.script.emplace(classifier::ScriptExtractor::Load(path));
+  else
+    e.clf = classifier::LoadClassifier(path);
   const std::vector<uint8_t> weights = formats::ReadFileBytes(path);
   const std::vector<uint8_t> sidecar = formats::ReadFileBytes(classifier::SidecarPath(path));
   e.checksum = core::FnvText(core::Fnv1a64(
@@ -72,19 +80,22 @@ Extractor LoadExtractor(const std::string& path) {
 // cache when `cache_file` is not empty.
 void AttachFeatures(Extractor& e, const formats::MotionSet& set, const std::string& cache_file,
                     const std::string& cache_key, metrics::ScoreSide* side, bool* cache_hit) {
-  const std::vector<int> class_of_label = classifier::MatchClasses(e.clf.info, set, e.path);
+  const std::vector<int> class_of_label = classifier::MatchClasses(e.info(), set, e.path);
   side->target.resize(side->n);
   for (int64_t i = 0; i < side->n; ++i) side->target[i] = class_of_label[set.label(i)];
-  side->feature_dim = e.clf.info.spec.channels.back();
-  side->num_logits = static_cast<int>(e.clf.info.class_names.size());
+  // A TorchScript module's width is known once it ran (or from its sidecar).
+  side->feature_dim = e.info().spec.channels.empty() ? -1 : e.info().spec.channels.back();
+  side->num_logits = static_cast<int>(e.info().class_names.size());
   *cache_hit = false;
   if (!cache_file.empty() && fs::exists(cache_file)) {
     try {
       const formats::NpzArchive a = formats::ReadNpz(cache_file);
       if (a.count("key") && a.at("key").ToStrings() == std::vector<std::string>{cache_key} &&
           a.count("features") && a.count("logits") &&
-          a.at("features").shape == std::vector<int64_t>{side->n, side->feature_dim} &&
+          a.at("features").shape.size() == 2 && a.at("features").shape[0] == side->n &&
+          (side->feature_dim < 0 || a.at("features").shape[1] == side->feature_dim) &&
           a.at("logits").shape == std::vector<int64_t>{side->n, side->num_logits}) {
+        side->feature_dim = a.at("features").shape[1];
         side->features = a.at("features").ToFloat();
         side->logits = a.at("logits").ToFloat();
         *cache_hit = true;
@@ -95,8 +106,10 @@ void AttachFeatures(Extractor& e, const formats::MotionSet& set, const std::stri
       spdlog::warn("cache {} unreadable ({}); computing the features", cache_file, err.what());
     }
   }
-  const classifier::Inference inf =
-      classifier::RunInference(*e.clf.model, e.clf.info.transform, set, class_of_label);
+  const classifier::Inference inf = e.script ? e.script->Run(set)
+                                             : classifier::RunInference(*e.clf.model, e.clf.info.transform,
+                                                                        set, class_of_label);
+  side->feature_dim = inf.dim;
   side->features = inf.features;
   side->logits = inf.logits;
   if (cache_file.empty() || fs::exists(cache_file)) return;  // never overwrite another key
@@ -187,7 +200,7 @@ void CheckOutputs(const ScoreCommand& c) {
     throw core::UsageError("--out " + c.out + ": is a file, not a folder");
   const std::vector<std::string> inputs = {c.real.path,       c.real.labels,      c.real.lengths,
                                            c.generated.path,  c.generated.labels, c.generated.lengths,
-                                           c.classifier,      c.baseline};
+                                           c.classifier,      c.extractor,        c.baseline};
   std::vector<std::string> outputs;
   for (const char* f : {"metrics.json", "metrics.md", "metrics.csv", "per_class.csv",
                         "per_class_fid.png", "comparison.md"})
@@ -219,6 +232,7 @@ ordered_json SetJson(const formats::MotionSet& s, const metrics::ScoreSide& p,
   j["actors"] = s.actors();
   j["content_checksum"] = s.ContentChecksum();
   j["joints_checksum"] = p.raw_checksum;
+  j["canonical"] = CanonicalJson(s.canonical());
   return j;
 }
 
@@ -254,6 +268,11 @@ int RunScore(const ScoreCommand& c) {
   if (const std::string e = o.Check(); !e.empty()) throw core::UsageError(e);
   if (c.out.empty()) throw core::UsageError("--out must name the folder for the reports");
   CheckOutputs(c);
+  if (!c.classifier.empty() && !c.extractor.empty())
+    throw core::UsageError("give one of --classifier (dsag's) and --extractor (a TorchScript module)");
+  // The feature extractor, either kind; messages name the option given.
+  const std::string model = c.classifier.empty() ? c.extractor : c.classifier;
+  const std::string model_option = c.classifier.empty() ? "--extractor" : "--classifier";
   std::vector<GuardedOutput> outputs = {{c.out, "--out", /*folder=*/true}};
   if (!c.save_real.empty()) outputs.push_back({c.save_real, "--save-real"});
   if (!c.dump.empty()) outputs.push_back({c.dump, "--dump", /*folder=*/true});
@@ -264,6 +283,7 @@ int RunScore(const ScoreCommand& c) {
                                     {c.generated.labels, "--labels-generated"},
                                     {c.generated.lengths, "--lengths"},
                                     {c.classifier, "--classifier"},
+                                    {c.extractor, "--extractor"},
                                     {c.baseline, "--baseline"}});
   if (!c.save_real.empty() && fs::exists(c.save_real))
     throw core::InputError(c.save_real, "", "exists; --save-real never overwrites (remove it first)");
@@ -300,9 +320,19 @@ int RunScore(const ScoreCommand& c) {
     real_set.emplace(formats::MotionSet::Open(real_spec));
   }
   formats::MotionSet generated = formats::MotionSet::Open(gen_spec);
+  // NumPy joints to metres with y up, as the datasets are (docs/CLI.md).
+  if (real_set) ApplyCanonical(&*real_set, c.canonical);
+  ApplyCanonical(&generated, c.canonical);
   if (generated.is_dataset() && generated.source_kind() != "generated")
     spdlog::warn("{}: its provenance says source '{}', not 'generated'", generated.path(),
                  generated.source_kind());
+  if (const int R = generated.generated_replications(); R > 1) {
+    if (c.repeats_given && o.repeats != R)
+      throw core::UsageError(fmt::format("--repeats {}: {} holds {} replications (dsag generate "
+                                         "--replications {}); give --repeats {} or leave it out",
+                                         o.repeats, generated.path(), R, R, R));
+    o.repeats = R;
+  }
   const int real_joints = saved ? static_cast<int>(real.side.dim / 3) : real_set->num_joints();
   if (!saved && real_joints != generated.num_joints())
     throw core::InputError(generated.Describe(), "joints",
@@ -311,34 +341,34 @@ int RunScore(const ScoreCommand& c) {
 
 #ifdef DSAG_WITH_TORCH
   std::unique_ptr<Extractor> extractor;
-  if (!c.classifier.empty()) extractor = std::make_unique<Extractor>(LoadExtractor(c.classifier));
-  const std::vector<std::string>* clf_names = extractor ? &extractor->clf.info.class_names : nullptr;
-  const std::vector<int>* clf_ids = extractor ? &extractor->clf.info.class_source_ids : nullptr;
+  if (!model.empty()) extractor = std::make_unique<Extractor>(LoadExtractor(model, !c.extractor.empty()));
+  const std::vector<std::string>* clf_names = extractor ? &extractor->info().class_names : nullptr;
+  const std::vector<int>* clf_ids = extractor ? &extractor->info().class_source_ids : nullptr;
   if (extractor) {
     std::vector<const formats::MotionSet*> sets = {&generated};
     if (real_set) sets.push_back(&*real_set);
     for (const formats::MotionSet* s : sets) {
-      const core::Skeleton& k = extractor->clf.info.skeleton;
+      const core::Skeleton& k = extractor->info().skeleton;
       const std::string have = s->has_skeleton() ? s->skeleton().Id()
                                                  : std::to_string(s->num_joints()) + " joints";
       if (!s->has_skeleton() || s->skeleton().Id() != k.Id())
         throw core::InputError(
             s->Describe(), "skeleton",
             fmt::format("topology {}, but the classifier {} was trained on {} ({} joints): give a "
-                        "classifier of this topology, or leave --classifier out to score MMD alone",
-                        have, c.classifier, k.Id(), k.num_joints()));
+                        "classifier of this topology, or leave {} out to score MMD alone",
+                        have, model, k.Id(), k.num_joints(), model_option));
     }
   }
 #else
-  if (!c.classifier.empty())
+  if (!model.empty())
     throw core::UsageError(
-        "--classifier: this build has no libtorch (built with -DDSAG_WITH_TORCH=OFF); score MMD "
-        "alone by leaving --classifier out");
+        model_option + ": this build has no libtorch (built with -DDSAG_WITH_TORCH=OFF); score MMD "
+        "alone by leaving " + model_option + " out");
   const std::vector<std::string>* clf_names = nullptr;
   const std::vector<int>* clf_ids = nullptr;
 #endif
   if (saved) {
-    if (real.has_features != !c.classifier.empty())
+    if (real.has_features != !model.empty())
       throw core::UsageError(
           real.has_features
               ? "--real " + real_spec.path + " holds classifier features: give the same --classifier"
@@ -347,12 +377,12 @@ int RunScore(const ScoreCommand& c) {
     if (extractor && extractor->checksum != real.saved_classifier)
       throw core::InputError(real_spec.path, "classifier_checksum",
                              "its features come from classifier " + real.saved_classifier +
-                                 ", not " + c.classifier + " (" + extractor->checksum + ")");
+                                 ", not " + model + " (" + extractor->checksum + ")");
 #endif
     if (!generated.has_class_table())
       generated.AdoptClassTable(real.class_names, real.class_source_ids, real.describe);
   } else {
-    real.table_from = metrics::ResolveClassTables(&*real_set, &generated, clf_names, clf_ids, c.classifier);
+    real.table_from = metrics::ResolveClassTables(&*real_set, &generated, clf_names, clf_ids, model);
     real.describe = real_set->Describe();
     real.class_names = real_set->class_names();
     real.class_source_ids = real_set->class_source_ids();
@@ -411,8 +441,8 @@ int RunScore(const ScoreCommand& c) {
     }
     bool unused = false;
     AttachFeatures(*extractor, generated, "", "", &gen_side, &unused);
-    classifier_json = classifier::ToJson(extractor->clf.info);
-    classifier_json["path"] = c.classifier;
+    classifier_json = extractor->script ? extractor->script->Json() : classifier::ToJson(extractor->clf.info);
+    classifier_json["path"] = model;
     classifier_json["checksum"] = extractor->checksum;
     seconds_features = std::chrono::duration<double>(Clock::now() - t0).count();
   }

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/canonical_options.h"
 #include "formats/motion_set.h"
 #include "metrics/score.h"
 #include "metrics/score_report.h"
@@ -17,10 +18,13 @@ struct ScoreCommand {
   formats::MotionSpec real, generated;
   std::string real_split;  // text of --split
   std::string classifier;  // clf.pt (sidecar beside it)
+  std::string extractor;   // a TorchScript model.pt (model.json beside it), instead of --classifier
   std::string out;
   std::string preset;
   int per_class = 0;
   metrics::ScoreOptions options;
+  CanonicalOptions canonical;  // --up, --units of NumPy sets
+  bool repeats_given = false;  // --repeats on the command line (else a generated set's R, or 20)
   std::string mmd_variant = "dsag", length = "", interval = "standard_error";
   std::string baseline;
   double tolerance = 0.05;  // --tolerance 5% or 0.05

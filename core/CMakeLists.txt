@@ -10,6 +10,7 @@ dsag_library(core
     version.cc
     file_io.cc
     canonical.cc
+    launcher.cc
   DEPS
     Eigen3::Eigen TBB::tbb spdlog::spdlog fmt::fmt)
 # Only version.cc sees the revision, so a new commit recompiles one file.

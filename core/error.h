@@ -42,6 +42,13 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Another process of the same job failed or never came (the data-parallel
+// rendezvous, a collective that timed out): commands exit 2 with the message.
+class PeerError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // The environment failed, not the input: a full disk, a quota, an I/O error,
 // a read-only filesystem. Commands exit 2 with the message; prep never turns
 // one into a reject (the video is redone by --resume once space is freed).

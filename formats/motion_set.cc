@@ -78,6 +78,10 @@ struct MotionSet::Impl {
   std::vector<int> class_source_ids;
   std::vector<int> labels;
   bool has_labels = true;
+  // Generated datasets of several replications: each row's, 1-based.
+  std::vector<int> replication;
+  int replications = 1;
+  core::Canonical canonical;
 };
 
 MotionSet::MotionSet() : impl_(std::make_unique<Impl>()) {}
@@ -117,6 +121,30 @@ MotionSet::MotionSet(const std::string& path, const SplitSelector& split) : Moti
                                  " outside the " + std::to_string(classes) + " classes");
     m.labels.push_back(label);
     m.max_frames = std::max(m.max_frames, meta[i].num_frames);
+  }
+  // `dsag generate --replications R` numbers its rows' replications 1..R;
+  // real data's replication column (NTU's 1-2) is never read as one.
+  if (m.source_kind == "generated") {
+    int top = 0;
+    bool numbered = true;
+    for (int64_t i : m.indices) {
+      numbered = numbered && meta[i].replication >= 1;
+      top = std::max(top, meta[i].replication);
+    }
+    if (numbered && top > 1) {
+      std::vector<bool> seen(top + 1, false);
+      for (int64_t i : m.indices) {
+        m.replication.push_back(meta[i].replication);
+        seen[meta[i].replication] = true;
+      }
+      for (int r = 1; r <= top; ++r)
+        if (!seen[r])
+          throw core::InputError(path, "/sequences/replication",
+                                 "the generated set numbers replications up to " + std::to_string(top) +
+                                     " but holds none of replication " + std::to_string(r) +
+                                     (split.name.empty() ? "" : " in " + split.ToString()));
+      m.replications = top;
+    }
   }
 }
 
@@ -255,6 +283,11 @@ const std::vector<std::string>& MotionSet::class_names() const { return impl_->c
 const std::vector<int>& MotionSet::class_source_ids() const { return impl_->class_source_ids; }
 bool MotionSet::has_class_table() const { return !impl_->class_names.empty(); }
 
+int MotionSet::generated_replication(int64_t i) const {
+  return impl_->replication.empty() ? 0 : impl_->replication[i];
+}
+int MotionSet::generated_replications() const { return impl_->replications; }
+
 const std::string& MotionSet::name(int64_t i) const {
   if (impl_->reader) return impl_->reader->metadata()[impl_->indices[i]].name;
   return impl_->names[i];
@@ -309,7 +342,13 @@ int MotionSet::num_label_values() const {
 
 core::JointsView MotionSet::Joints(int64_t i, std::vector<float>* buffer) const {
   const Impl& m = *impl_;
-  if (!m.reader) return {m.values.data() + i * m.stride, m.lengths[i], m.actors, m.joints};
+  if (!m.reader) {
+    const core::JointsView v{m.values.data() + i * m.stride, m.lengths[i], m.actors, m.joints};
+    if (m.canonical.IsIdentity()) return v;
+    buffer->assign(v.data, v.data + static_cast<size_t>(v.frames) * v.actors * v.joints * 3);
+    m.canonical.Apply(buffer->data(), buffer->size() / 3);
+    return {buffer->data(), v.frames, v.actors, v.joints};
+  }
   const core::Sequence s = m.reader->ReadSequence(m.indices[i]);
   const int J = m.joints;
   const int P = static_cast<int>(s.actors.size());
@@ -328,8 +367,12 @@ core::JointsView MotionSet::Joints(int64_t i, std::vector<float>* buffer) const 
     if (!std::isfinite(v))
       throw core::InputError(m.path, "/frames/joints",
                              "sequence " + s.name + " holds NaN or infinity");
+  m.canonical.Apply(buffer->data(), buffer->size() / 3);
   return {buffer->data(), s.num_frames, P, J};
 }
+
+void MotionSet::SetCanonical(const core::Canonical& canonical) { impl_->canonical = canonical; }
+const core::Canonical& MotionSet::canonical() const { return impl_->canonical; }
 
 std::string MotionSet::ContentChecksum() const {
   const Impl& m = *impl_;

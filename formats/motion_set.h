@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "core/canonical.h"
 #include "core/sequence.h"
 #include "core/skeleton.h"
 #include "formats/npy.h"
@@ -85,6 +86,13 @@ class MotionSet {
   const std::vector<int>& labels() const;
   const std::string& name(int64_t i) const;
   int frames(int64_t i) const;
+  // The replication (1..R) of sequence i of a generated dataset written by
+  // `dsag generate --replications R` (its `replication` column); 0 for every
+  // other set (real data, NumPy arrays, a generated set of one replication).
+  int generated_replication(int64_t i) const;
+  // R of the above: the number of replications a generated set holds (1 for
+  // every other set).
+  int generated_replications() const;
   int max_frames() const;
   int actors() const;  // actor slots (P)
   int num_joints() const;
@@ -106,8 +114,14 @@ class MotionSet {
   // 1 + the largest label (the class count a NumPy set implies).
   int num_label_values() const;
 
+  // Every Joints() read from now on is brought to `canonical`'s frame
+  // (metres, y up: core/canonical.h); identity by default.
+  void SetCanonical(const core::Canonical& canonical);
+  const core::Canonical& canonical() const;
+
   // Sequence i's joints (frames(i), actors(), J, 3). A dataset reads into
-  // `buffer`; NumPy sets point into their arrays. Thread-safe.
+  // `buffer`; NumPy sets point into their arrays (into `buffer` when a
+  // canonical frame other than the identity is set). Thread-safe.
   core::JointsView Joints(int64_t i, std::vector<float>* buffer) const;
 
   // A checksum of the content: datasets hash the names, labels and frame

@@ -196,6 +196,11 @@ ScoreSide PrepareSide(const formats::MotionSet& set, int64_t frames, int actors,
   uint64_t r = core::kFnvOffset;
   for (uint64_t x : raw) r = core::Fnv1a64(r, &x, sizeof(x));
   side.raw_checksum = core::FnvText(r);
+  if (set.generated_replications() > 1) {
+    side.replications = set.generated_replications();
+    side.replication.resize(side.n);
+    for (int64_t i = 0; i < side.n; ++i) side.replication[i] = set.generated_replication(i);
+  }
   return side;
 }
 
@@ -257,8 +262,8 @@ void CheckUnits(const ScoreSide& real, const ScoreSide& generated) {
       throw core::InputError(
           side->name, "joints",
           fmt::format("joints spread {:.4g} units from their mean (median over sequences): that "
-                      "is millimetres or centimetres, expected metres (about 0.5-1); convert the "
-                      "file, dsag does not guess units",
+                      "is millimetres or centimetres, expected metres (about 0.5-1): NumPy joints "
+                      "take --units auto|mm|cm, a dataset must be written in metres",
                       s));
   }
   if (r > 0 && g > 0 && (r / g > 20.0 || g / r > 20.0))
@@ -311,6 +316,21 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
 
   const auto real_rows = RowsByClass(real);
   const auto gen_rows = RowsByClass(generated);
+  // A generated set of replications: replication r draws from its own rows.
+  const int R = generated.replication.empty() ? 1 : generated.replications;
+  std::vector<std::map<int, std::vector<int64_t>>> gen_groups;
+  if (R > 1) {
+    if (static_cast<int64_t>(generated.replication.size()) != generated.n)
+      throw core::UsageError("Score: one replication number per generated row");
+    if (o.repeats != R)
+      throw core::UsageError(fmt::format(
+          "{} holds {} replications (dsag generate --replications {}): score them with --repeats {}, "
+          "not {}", generated.name, R, R, R, o.repeats));
+    gen_groups.resize(R);
+    for (int64_t i = 0; i < generated.n; ++i)
+      gen_groups.at(generated.replication[i] - 1)[generated.classes[i]].push_back(i);
+  }
+  result.generated_replications = R;
   auto class_name = [&](int c) {
     return c < static_cast<int>(class_names.size()) ? "'" + class_names[c] + "'"
                                                     : std::to_string(c);
@@ -337,15 +357,27 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
     k.index = c;
     k.real = static_cast<int64_t>(rows.size());
     k.generated = static_cast<int64_t>(g->second.size());
-    k.drawn = o.preset == Preset::kAll        ? k.generated
+    // What one replication may draw from: its own rows where the set holds
+    // replications, each replication with the same count of the class.
+    int64_t pool = k.generated;
+    if (R > 1) {
+      pool = static_cast<int64_t>(gen_groups[0][c].size());
+      for (int q = 1; q < R; ++q)
+        if (static_cast<int64_t>(gen_groups[q][c].size()) != pool)
+          throw core::InputError(generated.name, "replication",
+                                 fmt::format("class {} has {} samples in replication 1 but {} in "
+                                             "replication {}: every replication must hold the same counts",
+                                             class_name(c), pool, gen_groups[q][c].size(), q + 1));
+    }
+    k.drawn = o.preset == Preset::kAll        ? pool
               : o.preset == Preset::kPerClass ? o.per_class
                                               : k.real;
-    if (k.drawn > k.generated)
+    if (k.drawn > pool)
       throw core::InputError(
           generated.name, "labels",
-          fmt::format("class {} has {} generated samples; the protocol draws {} per replication "
+          fmt::format("class {} has {} generated samples{}; the protocol draws {} per replication "
                       "without replacement (generate more, or use --per-class)",
-                      class_name(c), k.generated, k.drawn));
+                      class_name(c), pool, R > 1 ? " per replication" : "", k.drawn));
     k.mmd_pairs = std::min(k.drawn, k.real);
     if (o.mmd_variant == MmdVariant::kSagcn && k.mmd_pairs < 2)
       throw core::InputError(generated.name, "labels",
@@ -353,13 +385,18 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
                                          "each side, found {}",
                                          class_name(c), k.mmd_pairs));
     k.fid_rank_deficient = features && std::min(k.drawn, k.real) <= real.feature_dim;
-    whole = whole && k.drawn == k.generated;
+    whole = whole && k.drawn == pool;
     result.classes.push_back(k);
   }
   if (result.classes.empty())
     throw core::InputError(generated.name, "labels", "no class is shared with " + real.name);
   result.draws_are_whole_set = whole;
-  if (whole && o.repeats > 1)
+  if (R > 1)
+    result.notes.push_back(fmt::format(
+        "the generated set holds {} replications: replication r draws from the generated "
+        "replication r alone",
+        R));
+  else if (whole && o.repeats > 1)
     result.notes.push_back(
         "the generated set holds exactly the samples drawn per class: replications differ only "
         "through the MMD's real draws and the diversity/multimodality draws (for independent "
@@ -402,7 +439,8 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
     ReplicationScores rep;
     std::vector<int64_t> gen_drawn, mmd_gen, mmd_real;
     for (const ClassCounts& k : result.classes) {
-      const std::vector<int64_t> g = DrawWithoutReplacement(gen_rows.at(k.index), k.drawn, rng);
+      const std::vector<int64_t>& pool = R > 1 ? gen_groups[r].at(k.index) : gen_rows.at(k.index);
+      const std::vector<int64_t> g = DrawWithoutReplacement(pool, k.drawn, rng);
       const std::vector<int64_t> q =
           DrawWithoutReplacement(real_rows.at(k.index), k.mmd_pairs, rng);
       gen_drawn.insert(gen_drawn.end(), g.begin(), g.end());

@@ -67,6 +67,11 @@ struct ScoreSide {
   std::vector<float> logits;  // n × num_logits
   std::vector<int> target;    // n, the classifier's output class of the label
   std::string raw_checksum;     // of every sequence's joints as read (before T and P)
+  // A generated set of R > 1 replications (`dsag generate --replications R`):
+  // each row's replication, 1..R; replication r of the score draws from the
+  // rows of replication r + 1 alone. Empty (and R = 1) otherwise.
+  std::vector<int> replication;
+  int replications = 1;
 };
 
 // Brings `set`'s sequences to `frames` frames (policy) and `actors` slots (a
@@ -141,7 +146,8 @@ struct ScoreResult {
   std::vector<int64_t> real_scored;     // real rows of the scored classes (FID truth, DS/MS)
   std::vector<ClassCounts> classes;  // the classes the score covers, in table order
   bool with_classifier = false;
-  bool draws_are_whole_set = false;  // every replication uses all generated samples
+  bool draws_are_whole_set = false;  // every replication uses all generated samples (of its own replication)
+  int generated_replications = 1;    // R of a generated set of replications, else 1
   std::optional<double> real_accuracy;
   std::vector<std::string> notes;  // sentences for the report
   int64_t frames = 0, dim = 0;
@@ -154,7 +160,9 @@ struct ScoreResult {
 // Runs the protocol. `real` and `generated` come from PrepareSide with the
 // same frames and dim; features either on both or on neither. InputError for
 // too few generated samples of a class, a class on one side only, or a class
-// with under two samples where MMD or FID needs two.
+// with under two samples where MMD or FID needs two. A generated side of R > 1
+// replications needs options.repeats == R (UsageError otherwise) and the same
+// count of each class in every replication (InputError otherwise).
 ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
                   const std::vector<std::string>& class_names, const ScoreOptions& options);
 

@@ -120,6 +120,7 @@ ordered_json ScoreJson(const ScoreResult& r, const ScoreOptions& o,
   p["multimodality_pairs"] = o.multimodality_pairs;
   p["fid_ground_truth"] = "every real sample of the scored classes";
   p["draws_are_whole_set"] = r.draws_are_whole_set;
+  p["generated_replications"] = r.generated_replications;
   p["mmd_computations"] = r.mmd_computations;
   p["with_classifier"] = r.with_classifier;
   j["protocol"] = p;

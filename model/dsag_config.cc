@@ -24,6 +24,10 @@ void DsagConfig::Bind(formats::ConfigBinder* b) {
   b->Bind("wrist_encoder", &wrist_encoder, "wrist trajectory encoder");
   b->Bind("trajectory", &trajectory, "root trajectory encoder, decoder and loss");
   b->Bind("prior", &prior, "mixture | unimodal");
+  b->Bind("st_blocks", &st_blocks, "ST levels per stream: 1 | 2 (the release)");
+  b->Bind("st_order", &st_order, "spatial_first (the release) | temporal_first, inside each ST level");
+  b->Bind("attention_position", &attention_position,
+          "after (the release: attention after each encoder level) | before");
   b->Bind("duration", &duration, "cumulative (paper, monotone) | sigmoid (release)");
   b->Bind("component_choice", &component_choice,
           "class (paper: component = class mod K) | uniform (release)");
@@ -58,6 +62,14 @@ std::string DsagConfig::Check() const {
   if (components < 0 || components > 4096) return "components must be in 0..4096";
   if (heads < 1 || heads > 64) return "heads must be in 1..64";
   if (prior != "mixture" && prior != "unimodal") return "prior must be mixture or unimodal";
+  if (st_blocks == 3)
+    return "st_blocks 3 is not built: after two levels the 6D axis is 2 wide, too narrow for a third 3x3 "
+           "convolution, and the paper does not give the third level's kernels (docs/MODEL.md)";
+  if (st_blocks != 1 && st_blocks != 2) return "st_blocks must be 1 or 2";
+  if (st_order != "spatial_first" && st_order != "temporal_first")
+    return "st_order must be spatial_first or temporal_first";
+  if (attention_position != "after" && attention_position != "before")
+    return "attention_position must be after or before";
   if (duration != "cumulative" && duration != "sigmoid")
     return "duration must be cumulative or sigmoid";
   if (component_choice != "class" && component_choice != "uniform")
@@ -93,11 +105,15 @@ DsagShape ShapeFor(const DsagConfig& c, int body_joints, int hand_joints, int cl
   s.components = c.prior == "unimodal" ? 0 : (c.components > 0 ? c.components : classes);
   s.latent = c.latent;
   s.heads = c.heads;
-  // Each stream: 3x3 convolutions take rows R = P·J to R - 4 and the 6D
-  // columns to 2; time goes T -> T/16.
+  // Each stream: each ST level's 3x3 convolution takes rows R = P·J to
+  // R - 2 and the 6D columns 6 -> 4 -> 2; time goes T -> T/16.
   const int d = c.frames / 16;
-  s.body_feature = d * (c.actors * s.body_joints - 4) * 2;
-  s.hand_feature = s.hand_joints > 0 ? d * (c.actors * s.hand_joints - 4) * 2 : 0;
+  const auto width = [&](int joints) {
+    const int rows = c.actors * joints;
+    return c.st_blocks == 1 ? d * (rows - 2) * 4 : d * (rows - 4) * 2;
+  };
+  s.body_feature = width(s.body_joints);
+  s.hand_feature = s.hand_joints > 0 ? width(s.hand_joints) : 0;
   return s;
 }
 

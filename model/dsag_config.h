@@ -31,6 +31,14 @@ struct DsagConfig {
   bool wrist_encoder = true;  // false: "no wrist encoder"
   bool trajectory = true;     // false: in-place datasets (no root encoder, decoder, loss)
   std::string prior = "mixture";  // mixture | unimodal (N(0, I))
+  // Shape-changing ablations (docs/MODEL.md draws each): ST levels per
+  // stream (1 | 2; the release's 2), the order inside a level
+  // (spatial_first: the release's | temporal_first, the decoder mirrored),
+  // and where the attention sits (after each encoder level: the release's |
+  // before it, the decoder mirrored).
+  int st_blocks = 2;
+  std::string st_order = "spatial_first";
+  std::string attention_position = "after";
   // Where the paper and the release differ (docs/MODEL.md). Neither changes
   // the parameter set.
   std::string duration = "cumulative";  // cumulative (paper: monotone) | sigmoid (release)

@@ -138,69 +138,102 @@ DsagNetImpl::DsagNetImpl(const DsagConfig& config, const DsagShape& shape)
   Stream& b = *body_;
   const int Rb = b.rows, Rh = hand_ ? hand_->rows : 0;
   // Registration order is the release's (it fixes the state_dict's order).
+  const bool two = config.st_blocks == 2;
   b.enc1 = block("encoder1", 1, 1, {3, 3});
-  b.enc2 = block("encoder2", 1, 1, {3, 3});
+  if (two) b.enc2 = block("encoder2", 1, 1, {3, 3});
   if (hand_) {
     hand_->enc1 = block("encoder1_hand", 1, 1, {3, 3});
-    hand_->enc2 = block("encoder2_hand", 1, 1, {3, 3});
+    if (two) hand_->enc2 = block("encoder2_hand", 1, 1, {3, 3});
   }
   // Registered by the release, never called: 24 joints x 6.
   if (config.attention) register_module("encoder_attn0", SelfAttention(144, shape.heads));
-  b.attn1 = attention("encoder_attn1", (Rb - 2) * 4);
-  b.attn2 = attention("encoder_attn2", (Rb - 4) * 2);
+  // Shapes under the ablation switches (docs/MODEL.md); the defaults are the
+  // release's. sf: spatial before temporal inside a level; after: the
+  // encoder's attention after each level (the decoder's before each).
+  const bool sf = config.st_order == "spatial_first", after = config.attention_position == "after";
+  // Encoder attention widths: at level outputs (rows-2)·4 and (rows-4)·2, or
+  // at level inputs rows·6 and (rows-2)·4.
+  const auto enc_attn = [&](int rows, int level) { return after ? (level == 1 ? (rows - 2) * 4 : (rows - 4) * 2)
+                                                                : (level == 1 ? rows * 6 : (rows - 2) * 4); };
+  b.attn1 = attention("encoder_attn1", enc_attn(Rb, 1));
+  if (two) b.attn2 = attention("encoder_attn2", enc_attn(Rb, 2));
   if (hand_) {
-    hand_->attn1 = attention("encoder_attn1_hand", (Rh - 2) * 4);
-    hand_->attn2 = attention("encoder_attn2_hand", (Rh - 4) * 2);
+    hand_->attn1 = attention("encoder_attn1_hand", enc_attn(Rh, 1));
+    if (two) hand_->attn2 = attention("encoder_attn2_hand", enc_attn(Rh, 2));
   }
-  b.ta = block("encode_t", T - 2, T / 2, {1, 1});
-  b.tb = block("encode_t0", T / 2, T / 4, {1, 1});
-  b.tc = block("encode_t1", T / 4 - 2, T / 8, {1, 1});
-  b.td = block("encode_t2", T / 8, T / 16, {1, 1});
-  b.s1 = block("encode_s1", Rb - 2, Rb - 2, {3, 1});
-  b.s2 = block("encode_s2", Rb - 4, Rb - 4, {3, 1});
+  // Time mixers: two levels T-2 -> T/2 -> T/4, T/4-2 -> T/8 -> T/16; one
+  // level T-2 -> T/4 -> T/16.
+  const int ta_out = two ? T / 2 : T / 4, tb_out = two ? T / 4 : T / 16;
+  const auto ts_rows = [&](int rows, int level) { return sf ? rows - 2 * level : rows - 2 * (level - 1); };
+  b.ta = block("encode_t", T - 2, ta_out, {1, 1});
+  b.tb = block("encode_t0", ta_out, tb_out, {1, 1});
+  if (two) {
+    b.tc = block("encode_t1", T / 4 - 2, T / 8, {1, 1});
+    b.td = block("encode_t2", T / 8, T / 16, {1, 1});
+  }
+  b.s1 = block("encode_s1", ts_rows(Rb, 1), ts_rows(Rb, 1), {3, 1});
+  if (two) b.s2 = block("encode_s2", ts_rows(Rb, 2), ts_rows(Rb, 2), {3, 1});
   if (hand_) {
     Stream& h = *hand_;
-    h.ta = block("encode_t1_hand", T - 2, T / 2, {1, 1});
-    h.tb = block("encode_t2_hand", T / 2, T / 4, {1, 1});
-    h.tc = block("encode_t1_hand1", T / 4 - 2, T / 8, {1, 1});
-    h.td = block("encode_t2_hand1", T / 8, T / 16, {1, 1});
-    h.s1 = block("encode_hand_s1", Rh - 2, Rh - 2, {3, 1});
-    h.s2 = block("encode_hand_s2", Rh - 4, Rh - 4, {3, 1});
+    h.ta = block("encode_t1_hand", T - 2, ta_out, {1, 1});
+    h.tb = block("encode_t2_hand", ta_out, tb_out, {1, 1});
+    if (two) {
+      h.tc = block("encode_t1_hand1", T / 4 - 2, T / 8, {1, 1});
+      h.td = block("encode_t2_hand1", T / 8, T / 16, {1, 1});
+    }
+    h.s1 = block("encode_hand_s1", ts_rows(Rh, 1), ts_rows(Rh, 1), {3, 1});
+    if (two) h.s2 = block("encode_hand_s2", ts_rows(Rh, 2), ts_rows(Rh, 2), {3, 1});
   }
-  b.dconv1 = block("conv1", 1, 1, {1, 1});
+  // Decoder: level 1 (two levels only) d -> T/4 steps, rows R-4 -> R-2;
+  // the last level T/4 (one level: d) -> T steps, rows R-2 -> R.
+  if (two) b.dconv1 = block("conv1", 1, 1, {1, 1});
   b.dconv2 = block("conv2", 1, 1, {1, 1});
   if (hand_) {
-    hand_->dconv1 = block("conv3", 1, 1, {1, 1});
+    if (two) hand_->dconv1 = block("conv3", 1, 1, {1, 1});
     hand_->dconv2 = block("conv4", 1, 1, {1, 1});
   }
-  b.dta = block("decode_t", d, T / 8, {1, 1});
-  b.dtb = block("decode_t1", T / 8, T / 4 - 2, {1, 1});
-  b.dtc = block("decode_t2", T / 4, T / 2, {1, 1});
-  b.dtd = block("decode_t3", T / 2, T - 2, {1, 1});
+  const int tc_in = two ? T / 4 : d, tc_out = two ? T / 2 : T / 4;
+  if (two) {
+    b.dta = block("decode_t", d, T / 8, {1, 1});
+    b.dtb = block("decode_t1", T / 8, T / 4 - 2, {1, 1});
+  }
+  b.dtc = block("decode_t2", tc_in, tc_out, {1, 1});
+  b.dtd = block("decode_t3", tc_out, T - 2, {1, 1});
   if (hand_) {
     Stream& h = *hand_;
-    h.dta = block("decode_t_hand", d, T / 8, {1, 1});
-    h.dtb = block("decode_t1_hand", T / 8, T / 4 - 2, {1, 1});
-    h.dtc = block("decode_t_hand1", T / 4, T / 2, {1, 1});
-    h.dtd = block("decode_t1_hand1", T / 2, T - 2, {1, 1});
+    if (two) {
+      h.dta = block("decode_t_hand", d, T / 8, {1, 1});
+      h.dtb = block("decode_t1_hand", T / 8, T / 4 - 2, {1, 1});
+    }
+    h.dtc = block("decode_t_hand1", tc_in, tc_out, {1, 1});
+    h.dtd = block("decode_t1_hand1", tc_out, T - 2, {1, 1});
   }
-  b.dattn1 = attention("decoder_attn1", (Rb - 4) * 2);
-  b.dattn2 = attention("decoder_attn2", (Rb - 2) * 4);
+  // Decoder attention: at level inputs ·2 and ·4 (the release), or
+  // at level outputs ·4 and R·6; one level: its input ·4 or output R·6.
+  const auto dec_attn = [&](int rows, int level) {
+    if (!two) return after ? (rows - 2) * 4 : rows * 6;
+    return after ? (level == 1 ? (rows - 4) * 2 : (rows - 2) * 4) : (level == 1 ? (rows - 2) * 4 : rows * 6);
+  };
+  if (two) b.dattn1 = attention("decoder_attn1", dec_attn(Rb, 1));
+  b.dattn2 = attention("decoder_attn2", dec_attn(Rb, 2));
   if (hand_) {
-    hand_->dattn1 = attention("decoder_attn1_hand", (Rh - 4) * 2);
-    hand_->dattn2 = attention("decoder_attn2_hand", (Rh - 2) * 4);
+    if (two) hand_->dattn1 = attention("decoder_attn1_hand", dec_attn(Rh, 1));
+    hand_->dattn2 = attention("decoder_attn2_hand", dec_attn(Rh, 2));
   }
-  b.dlin1 = register_module("decoder", torch::nn::Linear((Rb - 4) * 2, (Rb - 2) * 4));
+  if (two) b.dlin1 = register_module("decoder", torch::nn::Linear((Rb - 4) * 2, (Rb - 2) * 4));
   b.dlin2 = register_module("decoder1", torch::nn::Linear((Rb - 2) * 4, Rb * 6));
   if (hand_) {
-    hand_->dlin1 = register_module("decoder_hand", torch::nn::Linear((Rh - 4) * 2, (Rh - 2) * 4));
+    if (two) hand_->dlin1 = register_module("decoder_hand", torch::nn::Linear((Rh - 4) * 2, (Rh - 2) * 4));
     hand_->dlin2 = register_module("decoder_hand1", torch::nn::Linear((Rh - 2) * 4, Rh * 6));
   }
-  b.ds1 = block("decode_s1", Rb - 4, Rb - 4, {3, 1}, true);
-  b.ds2 = block("decode_s2", Rb - 2, Rb - 2, {3, 1}, true);
+  // Transposed temporal convolutions: over the level's input rows (temporal
+  // before spatial, the release) or its output rows (the mirrored order).
+  const auto ds_rows = [&](int rows, int level) { return sf ? rows - 4 + 2 * (level - 1) : rows - 2 + 2 * (level - 1); };
+  if (two) b.ds1 = block("decode_s1", ds_rows(Rb, 1), ds_rows(Rb, 1), {3, 1}, true);
+  b.ds2 = block("decode_s2", ds_rows(Rb, 2), ds_rows(Rb, 2), {3, 1}, true);
   if (hand_) {
-    hand_->ds1 = block("decode_s1_hand", Rh - 4, Rh - 4, {3, 1}, true);
-    hand_->ds2 = block("decode_s2_hand", Rh - 2, Rh - 2, {3, 1}, true);
+    if (two) hand_->ds1 = block("decode_s1_hand", ds_rows(Rh, 1), ds_rows(Rh, 1), {3, 1}, true);
+    hand_->ds2 = block("decode_s2_hand", ds_rows(Rh, 2), ds_rows(Rh, 2), {3, 1}, true);
   }
   const auto conv1d = [&](const std::string& name, int64_t in, int64_t out) {
     return register_module(name, torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, 1)));
@@ -241,28 +274,58 @@ torch::Tensor DsagNetImpl::Attend(const std::shared_ptr<torch::nn::Module>& a, c
 
 torch::Tensor DsagNetImpl::Encode(Stream& s, const torch::Tensor& input, int R) {
   const int64_t N = input.size(0), T = shape_.frames;
-  torch::Tensor x = s.enc1(input.reshape({N * T, 1, R, 6}));
-  x = s.s1(x.reshape({N, T, R - 2, 4}).transpose(2, 1)).transpose(2, 1);
-  x = s.tb(s.ta(x));
-  x = Attend(s.attn1, x.reshape({N, T / 4, -1}));
-  x = s.enc2(x.reshape({N * T / 4, 1, R - 2, 4}));
-  x = s.s2(x.reshape({N, T / 4, R - 4, 2}).transpose(2, 1)).transpose(2, 1);
-  x = s.td(s.tc(x));
-  x = Attend(s.attn2, x.reshape({N, T / 16, -1}));
+  const bool sf = config_.st_order == "spatial_first", after = config_.attention_position == "after";
+  // One ST level over `steps` steps of r x w values: a 3x3 convolution over
+  // (rows, 6D columns) and a 3-step convolution over time (either order),
+  // the time mixers, the attention after (or before) it.
+  const auto level = [&](torch::Tensor x, BasicBlock& spatial, BasicBlock& temporal, BasicBlock& t1,
+                         BasicBlock& t2, const std::shared_ptr<torch::nn::Module>& attn, int64_t steps,
+                         int64_t r, int64_t w) {
+    if (!after) x = Attend(attn, x.reshape({N, steps, r * w}));
+    if (sf) {
+      x = spatial(x.reshape({N * steps, 1, r, w}));
+      x = temporal(x.reshape({N, steps, r - 2, w - 2}).transpose(2, 1)).transpose(2, 1);
+    } else {
+      x = temporal(x.reshape({N, steps, r, w}).transpose(2, 1)).transpose(2, 1);
+      x = spatial(x.reshape({N * (steps - 2), 1, r, w})).reshape({N, steps - 2, r - 2, w - 2});
+    }
+    x = t2(t1(x));
+    if (after) x = Attend(attn, x.reshape({N, x.size(1), -1}));
+    return x;
+  };
+  torch::Tensor x = level(input, s.enc1, s.s1, s.ta, s.tb, s.attn1, T, R, 6);
+  if (config_.st_blocks == 2) x = level(x, s.enc2, s.s2, s.tc, s.td, s.attn2, T / 4, R - 2, 4);
   return x.reshape({N, -1});
 }
 
 torch::Tensor DsagNetImpl::DecodeStream(Stream& s, const torch::Tensor& z, int R) {
   const int64_t N = z.size(0), T = shape_.frames, d = T / 16;
-  torch::Tensor x = Attend(s.dattn1, z.reshape({N, d, -1}));
-  x = s.dtb(s.dta(x.reshape({N, d, R - 4, 2})));
-  x = s.ds1(x.transpose(2, 1)).transpose(2, 1);
-  x = s.dconv1(x.reshape({N * T / 4, 1, R - 4, 2})).reshape({N, T / 4, -1});
-  x = Attend(s.dattn2, s.dlin1(x));
-  x = s.dtd(s.dtc(x.reshape({N, T / 4, R - 2, 4})));
-  x = s.ds2(x.transpose(2, 1)).transpose(2, 1);
-  x = s.dconv2(x.reshape({N * T, 1, R - 2, 4})).reshape({N, T, -1});
-  return s.dlin2(x);
+  const bool sf = config_.st_order == "spatial_first", after = config_.attention_position == "after";
+  // One level from `steps` steps of r x w values to `out_steps` of
+  // (r+2) x (w+2): the time mixers, a transposed 3-step convolution over
+  // time, a 1x1 convolution and the linear layer over joints (in the order
+  // that mirrors the encoder's), the attention before (or after) it.
+  const auto level = [&](torch::Tensor x, BasicBlock& u1, BasicBlock& u2, BasicBlock& temporal, BasicBlock& conv,
+                         torch::nn::Linear& lin, const std::shared_ptr<torch::nn::Module>& attn, int64_t steps,
+                         int64_t out_steps, int64_t r, int64_t w) {
+    if (after) x = Attend(attn, x.reshape({N, steps, r * w}));
+    x = u2(u1(x.reshape({N, steps, r, w})));
+    if (sf) {
+      x = temporal(x.transpose(2, 1)).transpose(2, 1);
+      x = conv(x.reshape({N * out_steps, 1, r, w})).reshape({N, out_steps, -1});
+      x = lin(x);
+    } else {
+      x = lin(x.reshape({N, out_steps - 2, r * w}));
+      x = temporal(x.reshape({N, out_steps - 2, r + 2, w + 2}).transpose(2, 1)).transpose(2, 1);
+      x = conv(x.reshape({N * out_steps, 1, r + 2, w + 2})).reshape({N, out_steps, -1});
+    }
+    if (!after) x = Attend(attn, x);
+    return x;
+  };
+  if (config_.st_blocks == 1)
+    return level(z, s.dtc, s.dtd, s.ds2, s.dconv2, s.dlin2, s.dattn2, d, T, R - 2, 4);
+  torch::Tensor x = level(z, s.dta, s.dtb, s.ds1, s.dconv1, s.dlin1, s.dattn1, d, T / 4, R - 4, 2);
+  return level(x, s.dtc, s.dtd, s.ds2, s.dconv2, s.dlin2, s.dattn2, T / 4, T, R - 2, 4);
 }
 
 namespace {
@@ -309,9 +372,16 @@ DsagOutput DsagNetImpl::Forward(const DsagInput& in) {
   if (shape_.components > 0) {
     auto [m, v] = GaussianParameters(z_pre_, 1);  // (1, K, Z)
     const torch::Tensor lp = LogNormal(z.unsqueeze(1), m, v);  // (N, K)
-    // log-mean-exp over the components, as the release (max + log sum exp).
-    const torch::Tensor mx = std::get<0>(lp.max(1));
-    log_p = mx + (lp - mx.unsqueeze(1)).exp().sum(1).log() - std::log(static_cast<double>(shape_.components));
+    if (config_.component_choice == "class") {
+      // The paper's class-conditional prior: a sequence of class c is held
+      // to component c mod K, the one generation samples for c.
+      const torch::Tensor k = in.label.argmax(1).remainder(shape_.components);
+      log_p = lp.gather(1, k.unsqueeze(1)).squeeze(1);
+    } else {
+      // log-mean-exp over the components, as the release (max + log sum exp).
+      const torch::Tensor mx = std::get<0>(lp.max(1));
+      log_p = mx + (lp - mx.unsqueeze(1)).exp().sum(1).log() - std::log(static_cast<double>(shape_.components));
+    }
   } else {
     log_p = LogNormal(z, torch::zeros_like(z), torch::ones_like(z));
   }

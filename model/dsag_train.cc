@@ -13,8 +13,10 @@
 #include <random>
 
 #include "classifier/checkpoint.h"
+#include "classifier/distributed.h"
 #include "core/error.h"
 #include "core/kinematics.h"
+#include "core/launcher.h"
 #include "core/logging.h"
 #include "core/resample.h"
 #include "core/version.h"
@@ -294,6 +296,9 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
   DsagNet net = MakeGenerator(info);
   if (!r.init_from.empty())
     classifier::ImportState(*net, formats::ReadTorchStateDict(r.init_from), r.init_from);
+  const std::shared_ptr<ProcessGroup> group =
+      r.group ? r.group : ProcessGroup::Join(core::LaunchInfo());  // world 1
+  const bool main_rank = group->is_main();
   torch::optim::Adam optimizer(net->parameters(),
                                torch::optim::AdamOptions(c.learning_rate).weight_decay(c.weight_decay));
   const fs::path dir(r.out_dir);
@@ -320,12 +325,24 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
                              " epochs, more than epochs " + std::to_string(c.epochs));
     spdlog::info("resuming after epoch {}", start);
   }
+  if (group->world_size() > 1) {
+    // Every rank starts from rank 0's weights, whatever it read.
+    std::vector<torch::Tensor> state;
+    for (auto& p : net->parameters()) state.push_back(p.data());
+    for (auto& b : net->buffers()) state.push_back(b);
+    group->Broadcast(state);
+    info.training["ranks"] = group->world_size();
+    info.training["launcher"] = group->info().launcher;
+  }
   const auto save = [&] {
-    info.results = {{"epochs_done", static_cast<int>(result.log.size())}, {"log", LogJson(result.log)}};
-    net->eval();
-    SaveGenerator(last, *net, info);
-    classifier::SaveOptimizerAtomic(optimizer, optim);
-    WriteTrainCsv((dir / "train.csv").string(), result.log);
+    if (main_rank) {
+      info.results = {{"epochs_done", static_cast<int>(result.log.size())}, {"log", LogJson(result.log)}};
+      net->eval();
+      SaveGenerator(last, *net, info);
+      classifier::SaveOptimizerAtomic(optimizer, optim);
+      WriteTrainCsv((dir / "train.csv").string(), result.log);
+    }
+    group->Barrier();  // the checkpoint is whole before any rank goes on
   };
   if (c.epochs == 0 || start == c.epochs) {
     save();
@@ -333,14 +350,19 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
   }
 
   const int64_t B = c.batch_size;
-  const int64_t batches = (data.n + B - 1) / B;
+  const int world = group->world_size(), rank = group->rank();
+  const int64_t per_rank = (data.n + world - 1) / world;  // core::ShardOfRank's count
+  const int64_t batches = (per_rank + B - 1) / B;
   core::ProgressBarOptions bar_options;
-  bar_options.label = "train";
+  bar_options.label = world > 1 ? fmt::format("train (rank 0 of {})", world) : "train";
   bar_options.total = batches * (c.epochs - start);
+  if (!main_rank) bar_options.mode = core::ProgressBarOptions::Mode::kOff;
   core::ProgressBar bar(bar_options);
   for (int epoch = start; epoch < c.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
-    torch::manual_seed(static_cast<uint64_t>(c.seed) * 1000003ull + epoch + 1);
+    // Each rank draws its own posterior noise (rank 0: a one-process run's).
+    torch::manual_seed(static_cast<uint64_t>(c.seed) * 1000003ull + epoch + 1 +
+                       static_cast<uint64_t>(rank) * 0x9E3779B97F4A7C15ull);
     const double lr = LearningRateAt(c, epoch);
     for (auto& group : optimizer.param_groups())
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
@@ -348,12 +370,13 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
     std::iota(order.begin(), order.end(), 0);
     std::mt19937_64 rng(static_cast<uint64_t>(c.seed) * 0x9E3779B97F4A7C15ull + epoch);
     std::shuffle(order.begin(), order.end(), rng);
+    if (world > 1) order = core::ShardOfRank(order, rank, world);
     net->train();
     std::vector<std::pair<std::string, double>> sums;
     double loss_sum = 0;
     int64_t seen = 0;
     for (int64_t k = 0; k < batches; ++k) {
-      const int64_t lo = k * B, hi = std::min<int64_t>(data.n, lo + B);
+      const int64_t lo = k * B, hi = std::min<int64_t>(static_cast<int64_t>(order.size()), lo + B);
       if (hi - lo < 2) break;  // batch norm needs two samples
       const std::vector<int64_t> items(order.begin() + lo, order.begin() + hi);
       const TrainingBatch batch = MakeTrainingBatch(data, items, C, r.skeleton.parents);
@@ -362,9 +385,13 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       const DsagLoss loss = ComputeLoss(c, batch.in, out, batch.target, r.skeleton.parents,
                                         data.layout.body, data.layout.hand, data.layout.legs);
       loss.total.backward();
+      // The step's loss rides along with the gradients: every rank sees the
+      // mean and stops together on a non-finite one.
+      std::vector<double> step_loss = {loss.total.item<double>()};
+      group->AverageGradients(net->parameters(), &step_loss);
       optimizer.step();
       const double n = static_cast<double>(items.size());
-      const double total = loss.total.item<double>();
+      const double total = world > 1 ? step_loss[0] : loss.total.item<double>();
       if (!std::isfinite(total))
         throw core::InputError(r.data_path, "training",
                                fmt::format("the loss became {} at epoch {} (lower learning_rate?)", total, epoch + 1));
@@ -380,6 +407,15 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       seen += static_cast<int64_t>(items.size());
       bar.SetNote(note);
       bar.Increment();
+    }
+    if (world > 1) {
+      // The epoch's means over every rank's rows.
+      std::vector<double> v = {loss_sum, static_cast<double>(seen)};
+      for (const auto& [name, x] : sums) v.push_back(x);
+      v = group->Sum(v);
+      loss_sum = v[0];
+      seen = static_cast<int64_t>(v[1]);
+      for (size_t q = 0; q < sums.size(); ++q) sums[q].second = v[2 + q];
     }
     EpochRow e;
     e.epoch = epoch + 1;

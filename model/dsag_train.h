@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,14 @@
 #include "model/dsag_net.h"
 
 namespace dsag::model {
+
+}  // namespace dsag::model
+namespace dsag::classifier {
+class ProcessGroup;  // classifier/distributed.h
+}  // namespace dsag::classifier
+namespace dsag::model {
+
+using classifier::ProcessGroup;
 
 struct GeneratorInfo {
   DsagConfig config;
@@ -79,6 +88,11 @@ struct TrainRequest {
   std::string out_dir;
   bool resume = false;
   std::string init_from;  // a state_dict to start from (strict names and shapes)
+  // Data-parallel: this process's group (null or world 1: one process). Each
+  // rank trains on its shard of every epoch (batch_size rows per rank and
+  // step), gradients are averaged over ranks, rank 0 alone writes the run
+  // folder; the others read it for --resume.
+  std::shared_ptr<ProcessGroup> group;
 };
 
 struct EpochRow {

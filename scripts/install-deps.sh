@@ -13,7 +13,7 @@ PACKAGES=(
   # libraries (DESIGN.md, "Real components")
   libeigen3-dev libceres-dev libhdf5-dev libtbb-dev libcli11-dev
   libopencv-dev libgif-dev
-  libtorch-dev libopenblas-dev
+  libtorch-dev libopenblas-dev libgloo-dev
   libyaml-cpp-dev libspdlog-dev libfmt-dev nlohmann-json3-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   # interop tests only: the real producers of the files we read

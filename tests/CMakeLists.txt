@@ -26,7 +26,7 @@ endif()
 # (tests/docs/snippets_test.sh); a block that cannot run says why before it.
 file(GLOB _docs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/docs/*.md)
 list(APPEND _docs ${CMAKE_SOURCE_DIR}/README.md)
-set(DSAG_TORCH_SNIPPET_DOCS METRICS MODEL)  # train a classifier, a generator
+set(DSAG_TORCH_SNIPPET_DOCS METRICS MODEL CLASSIFIER CLI)  # classifiers, generators, metrics score
 foreach(_path ${_docs})
   get_filename_component(_doc ${_path} NAME_WE)
   file(STRINGS ${_path} _blocks REGEX "^```(sh|python)$")

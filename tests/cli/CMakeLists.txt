@@ -10,6 +10,9 @@ foreach(_src ${_tests})
   target_compile_definitions(cli_${_name} PRIVATE DSAG_BINARY_PATH="$<TARGET_FILE:dsag>"
                              DSAG_PYTHON="${DSAG_PYTHON}")
   add_dependencies(cli_${_name} dsag)
+  if(DSAG_WITH_GLOO)
+    target_compile_definitions(cli_${_name} PRIVATE DSAG_WITH_GLOO=1)
+  endif()
 endforeach()
 
 # The help test compares `--help` with the option structs' defaults.

@@ -185,6 +185,36 @@ TEST_F(ClassifierCommandsTest, ExportAndImportRoundTripAndImportChecksTheClasses
   EXPECT_EQ(formats::ReadNpy(dir_->File("fi.npy")).ToFloat(), formats::ReadNpy(dir_->File("fo.npy")).ToFloat());
 }
 
+#ifdef DSAG_WITH_GLOO
+TEST_F(ClassifierCommandsTest, TwoRanksUnderSlurmsEnvironmentTrainOneClassifier) {
+  const int port = FreePort();
+  ASSERT_GT(port, 0);
+  const std::string out = dir_->File("ddp.pt");
+  const std::string train = "'" DSAG_BINARY_PATH "' classifier train --data '" + data_ +
+                            "' --split xsub --epochs 2 --set batch_size=2 --threads 1 --out '" + out + "' -q";
+  // srun's variables, the master from the node list.
+  const std::string env = "SLURM_NTASKS=2 SLURM_JOB_NODELIST=localhost MASTER_PORT=" + std::to_string(port);
+  std::string text;
+  ASSERT_EQ(RunShell(env + " SLURM_PROCID=1 " + train + " > '" + dir_->File("c1.out") + "' 2>&1 & " + env +
+                         " SLURM_PROCID=0 " + train + " --json > '" + dir_->File("c0.out") +
+                         "'; a=$?; wait $!; b=$?; echo \"ranks $a $b\"",
+                     &text),
+            0)
+      << text;
+  EXPECT_NE(text.find("ranks 0 0"), std::string::npos) << text << Slurp(dir_->File("c1.out"));
+  const auto j = nlohmann::json::parse(Slurp(dir_->File("c0.out")));
+  EXPECT_EQ(j["ranks"], 2);
+  EXPECT_GE(j["best_test_top1"].get<double>(), 0.0);
+  EXPECT_EQ(Slurp(dir_->File("c1.out")), "");
+  const auto side = nlohmann::json::parse(Slurp(dir_->File("ddp.json")));
+  EXPECT_EQ(side["training"]["ranks"], 2);
+  EXPECT_EQ(side["training"]["launcher"], "slurm");
+  // The weights evaluate like any classifier's.
+  const CommandResult e = RunDsag({"classifier", "eval", "--data", data_, "--model", out, "--json"});
+  EXPECT_EQ(e.exit_code, 0) << e.err;
+}
+#endif
+
 TEST_F(ClassifierCommandsTest, ResumeEndsWithTheWeightsOfAnUninterruptedRun) {
   const auto train = [&](const std::string& out, const std::string& epochs, bool resume) {
     std::vector<std::string> args = {"classifier", "train", "--data", data_, "--split", "xsub",

@@ -138,6 +138,95 @@ TEST_F(GeneratorCommands, GenerateWritesAGeneratedSetThatScores) {
   EXPECT_NE(r.err.find("nothing.json"), std::string::npos) << r.err;
 }
 
+TEST_F(GeneratorCommands, ReplicationsAreIndependentSetsThatTheScoreDrawsOneByOne) {
+  const std::string gen = dir_->File("gen_r3.h5"), one = dir_->File("gen_r1.h5");
+  auto r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", gen, "--per-class", "2",
+                    "--replications", "3", "--seed", "5", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sequences"], 18);  // 3 classes x 2 x 3 replications
+  EXPECT_EQ(j["replications"], 3);
+  std::string out;
+  ASSERT_EQ(RunShell("'" DSAG_PYTHON "' -c \"import h5py; f = h5py.File('" + gen +
+                         "', 'r'); print(f['sequences/replication'][:].tolist(), "
+                         "f['sequences/name'][0].decode(), 'replications: 3' in f.attrs['config'])\"",
+                     &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("[1, 1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3] r01_gen"), std::string::npos) << out;
+  EXPECT_NE(out.find("True"), std::string::npos) << out;
+  // Replication 1 is the set a run without --replications writes.
+  ASSERT_EQ(RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", one, "--per-class", "2",
+                     "--seed", "5", "-q"})
+                .exit_code,
+            0);
+  const core::Dataset a = formats::ReadDataset(gen), b = formats::ReadDataset(one);
+  ASSERT_EQ(b.sequences.size(), 6u);
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(a.sequences[k].actors[0].joints, b.sequences[k].actors[0].joints) << k;
+    EXPECT_EQ(a.sequences[k].name, "r01_" + b.sequences[k].name);
+    EXPECT_EQ(b.sequences[k].replication, -1);
+  }
+  EXPECT_NE(a.sequences[6].actors[0].joints, a.sequences[0].actors[0].joints);
+  // metrics score takes R from the set and draws replication r from set r.
+  r = RunDsag({"metrics", "score", "--real", data_, "--split", "xsub:test", "--generated", gen, "--out",
+               dir_->File("score_r3"), "--per-class", "2", "--json", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(dir_->File("score_r3/metrics.json"));
+  const auto m = nlohmann::json::parse(in);
+  EXPECT_EQ(m["protocol"]["generated_replications"], 3);
+  EXPECT_EQ(m["replications"].size(), 3u);
+  EXPECT_EQ(m["summary"]["mmd_a"]["count"], 3);
+  r = RunDsag({"metrics", "score", "--real", data_, "--split", "xsub:test", "--generated", gen, "--out",
+               dir_->File("score_r20"), "--repeats", "20", "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("--repeats 3"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_->File("score_r20/metrics.json")));
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("x.h5"), "--per-class",
+               "1", "--replications", "0"});
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+#ifdef DSAG_WITH_GLOO
+TEST_F(GeneratorCommands, TwoRanksUnderTorchrunsEnvironmentTrainOneRun) {
+  const int port = FreePort();
+  ASSERT_GT(port, 0);
+  const std::string run = dir_->File("ddp"), bin = DSAG_BINARY_PATH;
+  const auto train_into = [&](const std::string& folder) {
+    return "'" + bin + "' train --data '" + data_ +
+           "' --split xsub --config tiny --epochs 2 --set batch_size=2 --out '" + folder + "' -q";
+  };
+  const std::string train = train_into(run);
+  // Both ranks with torchrun's variables; rank 1 in the background.
+  const std::string env = "MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " WORLD_SIZE=2 LOCAL_RANK=0";
+  std::string out;
+  const int rc = RunShell(env + " RANK=1 " + train + " > '" + dir_->File("rank1.out") + "' 2>&1 & " + env +
+                              " RANK=0 " + train + " --json > '" + dir_->File("rank0.out") +
+                              "'; a=$?; wait $!; b=$?; echo \"ranks $a $b\"",
+                          &out);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("ranks 0 0"), std::string::npos) << out << Slurp(dir_->File("rank1.out"));
+  const auto j = nlohmann::json::parse(Slurp(dir_->File("rank0.out")));
+  EXPECT_EQ(j["ranks"], 2);
+  EXPECT_EQ(j["epochs"], 2);
+  EXPECT_EQ(Slurp(dir_->File("rank1.out")), "");  // rank 0 alone reports and writes
+  const auto side = nlohmann::json::parse(Slurp(run + "/last.json"));
+  EXPECT_EQ(side["training"]["ranks"], 2);
+  EXPECT_EQ(side["training"]["launcher"], "torchrun");
+  // Rank 0's checkpoint is a run like any other: it generates.
+  const auto g = RunDsag({"generate", "--checkpoint", run + "/last.pt", "--out", dir_->File("ddp_gen.h5"),
+                          "--per-class", "1", "-q"});
+  EXPECT_EQ(g.exit_code, 0) << g.err;
+  // A rank whose peers never come gives up with the address, after the timeout.
+  const auto lone = RunShell("DSAG_RENDEZVOUS_TIMEOUT=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
+                                 std::to_string(FreePort()) + " WORLD_SIZE=2 RANK=0 " + train_into(run + "2"),
+                             &out);
+  EXPECT_EQ(lone, 2) << out;
+  EXPECT_NE(out.find("rendezvous"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(run + "2/last.pt"));
+}
+#endif
+
 TEST_F(GeneratorCommands, ExportedWeightsLoadInPyTorchAndStartARun) {
   const std::string sd = dir_->File("sd.pt");
   ASSERT_EQ(RunDsag({"export-model", dir_->File("run/last.pt"), "--out", sd, "-q"}).exit_code, 0);

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 
+#include "core/error.h"
 #include "core/rest_template.h"
 
 namespace dsag::core {
@@ -57,6 +58,79 @@ TEST(DetectUpAxisTest, SaysNothingWhenItCannotTell) {
   q.actors[0].valid.assign(q.num_frames, 0);
   EXPECT_EQ(DetectUpAxis(s, q).axis, "");
   EXPECT_EQ(DetectUpAxis(s, q).frames, 0);
+}
+
+
+JointsView ViewOf(const Sequence& q, int joints) {
+  return {q.actors[0].joints.data(), q.num_frames, 1, joints};
+}
+
+TEST(DetectUpAxisTest, JointsAloneTellTheSameAsASequence) {
+  const Skeleton s = MakeSkeleton(Topology::kSmpl24);
+  Eigen::Matrix3d z_up;
+  z_up << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  const Sequence q = Standing(s, z_up);
+  EXPECT_EQ(DetectUpAxis(s, ViewOf(q, s.num_joints())).axis, "z");
+  EXPECT_DOUBLE_EQ(DetectUpAxis(s, ViewOf(q, s.num_joints())).margin, DetectUpAxis(s, q).margin);
+  EXPECT_EQ(DetectUpAxis(s, JointsView{q.actors[0].joints.data(), q.num_frames, 1, 23}).axis, "");  // wrong J
+}
+
+TEST(CanonicalTest, UnitsFromThePoseSpread) {
+  const Skeleton s = MakeSkeleton(Topology::kSmpl24);
+  const Sequence q = Standing(s, Eigen::Matrix3d::Identity());
+  const double spread = PoseSpread(ViewOf(q, s.num_joints()));
+  EXPECT_GT(spread, 0.4);
+  EXPECT_LT(spread, 1.2);
+  EXPECT_EQ(MetresPerUnitForSpread(spread), 1.0);
+  EXPECT_EQ(MetresPerUnitForSpread(spread * 100), 0.01);
+  EXPECT_EQ(MetresPerUnitForSpread(spread * 1000), 0.001);
+  EXPECT_EQ(MetresPerUnitForSpread(spread * 1e6), 0.0);
+  EXPECT_EQ(MetresPerUnitForSpread(0.0), 0.0);
+}
+
+TEST(CanonicalTest, DecidesMillimetresZUpAndBringsThemBack) {
+  const Skeleton s = MakeSkeleton(Topology::kSmpl24);
+  Eigen::Matrix3d z_up;
+  z_up << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  const Sequence y = Standing(s, Eigen::Matrix3d::Identity());
+  Sequence z = Standing(s, z_up);
+  for (float& v : z.actors[0].joints) v *= 1000.0f;
+  const auto sample = [&](int64_t, std::vector<float>*) { return ViewOf(z, s.num_joints()); };
+  const Canonical c = DecideCanonical(s, 5, sample, "auto", "auto", "z.npz");
+  EXPECT_EQ(c.units, "mm");
+  EXPECT_EQ(c.up, "z");
+  EXPECT_EQ(c.units_how, "detected");
+  EXPECT_EQ(c.up_how, "detected");
+  EXPECT_FALSE(c.IsIdentity());
+  std::vector<float> back = z.actors[0].joints;
+  c.Apply(back.data(), back.size() / 3);
+  for (size_t k = 0; k < back.size(); ++k) EXPECT_NEAR(back[k], y.actors[0].joints[k], 1e-5) << k;
+  // Given values win over what the data says; bad values are usage errors.
+  const Canonical given = DecideCanonical(s, 5, sample, "y", "m", "z.npz");
+  EXPECT_TRUE(given.IsIdentity());
+  EXPECT_EQ(given.up_how, "given");
+  EXPECT_THROW(DecideCanonical(s, 5, sample, "x", "auto", "z.npz"), UsageError);
+  EXPECT_THROW(DecideCanonical(s, 5, sample, "auto", "inch", "z.npz"), UsageError);
+  // Units that are none of m, cm, mm are an input error naming the file.
+  Sequence huge = z;
+  for (float& v : huge.actors[0].joints) v *= 1000.0f;
+  try {
+    DecideCanonical(s, 5, [&](int64_t, std::vector<float>*) { return ViewOf(huge, s.num_joints()); }, "auto",
+                    "auto", "huge.npz");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.npz"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--units"), std::string::npos) << e.what();
+  }
+  // An up axis nothing tells: y, assumed.
+  Eigen::Matrix3d lying;
+  lying << 0, 1, 0, -1, 0, 0, 0, 0, 1;
+  const Sequence l = Standing(s, lying);
+  const Canonical a =
+      DecideCanonical(s, 1, [&](int64_t, std::vector<float>*) { return ViewOf(l, s.num_joints()); }, "auto",
+                      "auto", "lying.npz");
+  EXPECT_EQ(a.up, "y");
+  EXPECT_EQ(a.up_how, "assumed");
 }
 
 }  // namespace

@@ -143,6 +143,35 @@ TEST(MotionSetTest, MalformedFormsNameTheFileAndField) {
   EXPECT_EQ(adopt.class_names()[2], "c");
 }
 
+TEST(MotionSetTest, ACanonicalFrameAppliesToEveryRead) {
+  TempDir dir;
+  NpzArchive a;
+  std::vector<float> j(2 * 3 * 24 * 3);
+  for (size_t k = 0; k < j.size(); ++k) j[k] = static_cast<float>(k);
+  a["joints"] = NpyArray::FromFloat({2, 3, 24, 3}, j);
+  a["labels"] = NpyArray::FromInt64({2}, {0, 1});
+  WriteNpz(dir.File("s.npz"), a, false);
+  MotionSpec spec;
+  spec.path = dir.File("s.npz");
+  MotionSet m = MotionSet::Open(spec);
+  std::vector<float> buffer;
+  EXPECT_EQ(m.Joints(1, &buffer).data[0], j[3 * 24 * 3]);  // as stored, in the array
+  core::Canonical c;
+  c.scale = 0.001;
+  c.units = "mm";
+  c.up = "z";
+  ASSERT_TRUE(core::RotationToYUp("z", c.rotation));
+  m.SetCanonical(c);
+  const core::JointsView v = m.Joints(1, &buffer);
+  EXPECT_EQ(v.data, buffer.data());  // a copy, never the array itself
+  const float* p = j.data() + 3 * 24 * 3;
+  EXPECT_FLOAT_EQ(v.data[0], 0.001f * p[0]);
+  EXPECT_FLOAT_EQ(v.data[1], 0.001f * p[2]);   // z becomes y
+  EXPECT_FLOAT_EQ(v.data[2], -0.001f * p[1]);  // y becomes -z
+  EXPECT_EQ(m.Joints(1, &buffer).data[0], v.data[0]);  // the arrays are untouched
+  EXPECT_EQ(m.canonical().up, "z");
+}
+
 TEST(MotionSetTest, DatasetFormKeepsItsTablesAndRefusesArrays) {
   TempDir dir;
   core::Dataset d;

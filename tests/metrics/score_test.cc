@@ -109,6 +109,43 @@ TEST(ScoreTest, WholeSetDrawsSayThatReplicationsShareTheSamples) {
   EXPECT_EQ(*r.replications[0].fid, *r.replications[2].fid);
 }
 
+TEST(ScoreTest, AGeneratedSetOfReplicationsScoresEachReplicationOnItsOwnRows) {
+  const ScoreSide real = MakeSide("real", {4, 4}, 2, 3, 1.0, 0.0, true, 1);
+  // 3 replications of 4 per class, in generation order: replication, class, row.
+  ScoreSide gen = MakeSide("gen", {12, 12}, 2, 3, 1.0, 0.1, true, 2);
+  gen.replications = 3;
+  for (int64_t i = 0; i < gen.n; ++i) gen.replication.push_back(static_cast<int>((i % 12) / 4) + 1);
+  ScoreOptions o;
+  o.repeats = 3;
+  o.keep_draws = true;
+  const ScoreResult r = Score(real, gen, {"a", "b"}, o);
+  EXPECT_EQ(r.generated_replications, 3);
+  EXPECT_TRUE(r.draws_are_whole_set);  // each replication uses its whole set
+  ASSERT_EQ(r.classes.size(), 2u);
+  EXPECT_EQ(r.classes[0].generated, 12);
+  EXPECT_EQ(r.classes[0].drawn, 4);
+  ASSERT_EQ(r.draws.size(), 3u);
+  for (int q = 0; q < 3; ++q) {
+    ASSERT_EQ(r.draws[q].generated.size(), 8u);
+    for (int64_t row : r.draws[q].generated) EXPECT_EQ(gen.replication[row], q + 1) << q;
+  }
+  EXPECT_NE(*r.replications[0].fid, *r.replications[1].fid);
+  ASSERT_FALSE(r.notes.empty());
+  EXPECT_NE(r.notes[0].find("holds 3 replications"), std::string::npos) << r.notes[0];
+  // A per-class count above one replication's is refused, as is another R.
+  ScoreOptions five = o;
+  five.ApplyPreset(5);
+  five.repeats = 3;
+  EXPECT_THROW(Score(real, gen, {"a", "b"}, five), core::InputError);
+  ScoreOptions twenty = o;
+  twenty.repeats = 20;
+  EXPECT_THROW(Score(real, gen, {"a", "b"}, twenty), core::UsageError);
+  // Replications with different counts of a class.
+  ScoreSide uneven = gen;
+  uneven.replication[0] = 2;
+  EXPECT_THROW(Score(real, uneven, {"a", "b"}, o), core::InputError);
+}
+
 TEST(ScoreTest, TooFewGeneratedSamplesOrMissingClassesAreInputErrors) {
   const ScoreSide real = MakeSide("real", {4, 4}, 2, 3, 1.0, 0.0, false, 1);
   ScoreOptions o;

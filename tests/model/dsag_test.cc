@@ -8,9 +8,12 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <thread>
 
 #include "classifier/checkpoint.h"
+#include "classifier/distributed.h"
 #include "core/error.h"
 #include "formats/config.h"
 #include "formats/npy.h"
@@ -119,6 +122,7 @@ void Parity(const std::string& config_name, int classes) {
   if (!HaveTorch()) GTEST_SKIP() << DSAG_PYTHON << " has no torch";
   DsagConfig c = Builtin(config_name);
   if (c.components == 0) c.components = classes;
+  c.component_choice = "uniform";  // the release's KL: the mixture over every component
   const DsagShape s = ShapeOf(c, classes);
   const core::Skeleton sk = core::MakeSkeleton(core::Topology::kSmplh52);
   testing::TempDir dir;
@@ -276,14 +280,19 @@ TEST(DsagTrain, EveryAblationSwitchBuildsAndSteps) {
   const std::vector<std::string> switches = {
       "hand_stream=false", "attention=false", "wrist_encoder=false", "trajectory=false",
       "prior=unimodal",    "loss_3d=false",   "loss_rotation=false",  "loss_trajectory=false",
-      "loss_length=false", "duration=sigmoid", "component_choice=uniform"};
-  for (const std::string& s : switches) {
+      "loss_length=false", "duration=sigmoid", "component_choice=uniform",
+      "st_blocks=1",       "st_order=temporal_first", "attention_position=before",
+      "st_blocks=1,st_order=temporal_first,attention_position=before",
+      "st_order=temporal_first,attention_position=before,hand_stream=false"};
+  for (const std::string& set : switches) {
     DsagConfig c;
     formats::ConfigBinder b;
     c.Bind(&b);
     std::string source;
     b.LoadString(GeneratorConfigText("tiny", &source), source);
-    b.Set(s, "test");
+    std::stringstream parts(set);
+    std::string s = set;
+    for (std::string one; std::getline(parts, one, ',');) b.Set(one, "test");
     Fixture f(c);
     torch::manual_seed(2);
     DsagNet net(f.config, f.shape);
@@ -296,7 +305,140 @@ TEST(DsagTrain, EveryAblationSwitchBuildsAndSteps) {
     const torch::Tensor z = net->SamplePrior(torch::tensor({0, 1}, torch::kInt64));
     const DsagOutput o = net->Decode(z, in.label.narrow(0, 0, 2), in.viewpoint.narrow(0, 0, 2));
     EXPECT_EQ(o.body.size(0), 2) << s;
+    EXPECT_EQ(o.body.size(1), f.shape.frames) << s;
   }
+  // The shape switches change the network, and the release's shape stays the default.
+  const auto count = [](const std::string& set) {
+    DsagConfig c = Builtin("ntu_xpose");
+    formats::ConfigBinder b;
+    c.Bind(&b);
+    if (!set.empty()) b.Set(set, "test");
+    return DsagNet(c, ShapeOf(c, 120))->NumParameters();
+  };
+  const int64_t release = count("");
+  EXPECT_NE(count("st_blocks=1"), release);
+  EXPECT_NE(count("st_order=temporal_first"), release);
+  EXPECT_NE(count("attention_position=before"), release);
+  DsagConfig three = Builtin("tiny");
+  three.st_blocks = 3;
+  EXPECT_NE(three.Check().find("st_blocks 3 is not built"), std::string::npos) << three.Check();
+}
+
+std::vector<torch::Tensor> Weights(DsagNet& net) {
+  std::vector<torch::Tensor> w;
+  for (const auto& p : net->parameters()) w.push_back(p.detach().clone());
+  return w;
+}
+
+#ifdef DSAG_WITH_GLOO
+TEST(DsagDistributed, TwoRanksOnLoopbackTakeTheStepOfTheMeanGradient) {
+  Fixture f(Builtin("tiny"));
+  const std::vector<int64_t> halves[2] = {{0, 2, 4, 6, 8, 10}, {1, 3, 5, 7, 9, 11}};
+  const auto batch = [&](int r) {
+    TrainingBatch b = MakeTrainingBatch(f.x, halves[r], 3, f.data.skeleton.parents);
+    b.in.noise = torch::zeros({static_cast<int64_t>(halves[r].size()), f.shape.latent});
+    return b;
+  };
+  const auto loss_of = [&](DsagNet& net, const TrainingBatch& b) {
+    const DsagOutput o = net->Forward(b.in);
+    return ComputeLoss(f.config, b.in, o, b.target, f.data.skeleton.parents, f.x.layout.body, f.x.layout.hand,
+                       f.x.layout.legs)
+        .total;
+  };
+  std::vector<DsagNet> nets;
+  for (int r = 0; r < 3; ++r) {
+    torch::manual_seed(3);
+    nets.emplace_back(f.config, f.shape);
+    nets.back()->train();
+  }
+  // Two ranks, one thread each, a step through ProcessGroup.
+  const int port = testing::FreePort();
+  ASSERT_GT(port, 0);
+  std::vector<std::vector<torch::Tensor>> after(2);
+  std::vector<double> mean_loss(2);
+  std::vector<std::string> errors(2);
+  std::vector<std::thread> ranks;
+  for (int r = 0; r < 2; ++r)
+    ranks.emplace_back([&, r] {
+      try {
+        core::LaunchInfo info;
+        info.rank = r;
+        info.world_size = 2;
+        info.master_addr = "127.0.0.1";
+        info.master_port = port;
+        info.launcher = "test";
+        info.rendezvous_timeout_s = 60;
+        const auto group = ProcessGroup::Join(info);
+        torch::optim::Adam opt(nets[r]->parameters(), torch::optim::AdamOptions(1e-3).weight_decay(1e-3));
+        opt.zero_grad();
+        const torch::Tensor loss = loss_of(nets[r], batch(r));
+        loss.backward();
+        std::vector<double> extra = {loss.item<double>()};
+        group->AverageGradients(nets[r]->parameters(), &extra);
+        opt.step();
+        mean_loss[r] = extra[0];
+        after[r] = Weights(nets[r]);
+        EXPECT_EQ(group->Sum({1.0, static_cast<double>(r)}), (std::vector<double>{2.0, 1.0}));
+        group->Barrier();
+      } catch (const std::exception& e) {
+        errors[r] = e.what();
+      }
+    });
+  for (auto& t : ranks) t.join();
+  ASSERT_EQ(errors[0], "");
+  ASSERT_EQ(errors[1], "");
+  // One process: the gradients of both halves, averaged, one Adam step.
+  DsagNet& one = nets[2];
+  torch::optim::Adam opt(one->parameters(), torch::optim::AdamOptions(1e-3).weight_decay(1e-3));
+  std::vector<torch::Tensor> sum;
+  double losses = 0;
+  for (int r = 0; r < 2; ++r) {
+    opt.zero_grad();
+    const torch::Tensor loss = loss_of(one, batch(r));
+    loss.backward();
+    losses += loss.item<double>() / 2;
+    size_t k = 0;
+    for (const auto& p : one->parameters()) {
+      if (r == 0) sum.push_back(p.grad().defined() ? p.grad().clone() : torch::Tensor());
+      else if (p.grad().defined()) sum[k] += p.grad();
+      ++k;
+    }
+  }
+  {
+    size_t k = 0;
+    for (auto& p : one->parameters()) {
+      if (sum[k].defined()) p.mutable_grad() = sum[k] / 2;
+      ++k;
+    }
+  }
+  opt.step();
+  EXPECT_NEAR(mean_loss[0], losses, 1e-6 * std::abs(losses));
+  EXPECT_EQ(mean_loss[0], mean_loss[1]);
+  const std::vector<torch::Tensor> want = Weights(one);
+  ASSERT_EQ(after[0].size(), want.size());
+  double worst = 0;
+  for (size_t k = 0; k < want.size(); ++k) {
+    EXPECT_TRUE(torch::equal(after[0][k], after[1][k])) << k;  // the ranks agree bit for bit
+    worst = std::max(worst, (after[0][k] - want[k]).abs().max().item<double>());
+  }
+  EXPECT_LE(worst, 1e-5);
+  // It moved: not a step of zero.
+  torch::manual_seed(3);
+  DsagNet fresh(f.config, f.shape);
+  EXPECT_GT((Weights(fresh)[0] - want[0]).abs().max().item<double>(), 1e-5);
+}
+#endif
+
+TEST(DsagDistributed, OneProcessIsAGroupOfOneAndAMissingEngineIsNamed) {
+  const auto one = ProcessGroup::Join(core::LaunchInfo());
+  EXPECT_EQ(one->world_size(), 1);
+  EXPECT_EQ(one->Sum({2.5}), (std::vector<double>{2.5}));
+  one->Barrier();
+#ifndef DSAG_WITH_GLOO
+  core::LaunchInfo two;
+  two.world_size = 2;
+  EXPECT_THROW(ProcessGroup::Join(two), core::UsageError);
+#endif
 }
 
 TrainRequest Request(const std::string& out, int epochs) {
