@@ -61,22 +61,23 @@ LaunchInfo LaunchInfoFromEnvironment(
     info.launcher = "none (DSAG_DISTRIBUTED=0)";
     return info;
   }
+  // One launcher's world size, rank and local rank variables.
+  const auto read_ranks = [&](const char* world_var, const std::string& world, const char* rank_var,
+                              const char* local_var) {
+    info.world_size = ParseInt(world_var, world, 1, kMaxRanks);
+    const auto rank = get(rank_var);
+    if (!rank) throw UsageError(std::string(world_var) + "=" + world + " is set but " + rank_var + " is not");
+    info.rank = ParseInt(rank_var, *rank, 0, info.world_size - 1);
+    if (const auto local = get(local_var)) info.local_rank = ParseInt(local_var, *local, 0, kMaxRanks);
+  };
   if (const auto world = get("WORLD_SIZE")) {
     info.launcher = "torchrun";
-    info.world_size = ParseInt("WORLD_SIZE", *world, 1, kMaxRanks);
-    const auto rank = get("RANK");
-    if (!rank) throw UsageError("WORLD_SIZE=" + *world + " is set but RANK is not");
-    info.rank = ParseInt("RANK", *rank, 0, info.world_size - 1);
-    if (const auto local = get("LOCAL_RANK")) info.local_rank = ParseInt("LOCAL_RANK", *local, 0, kMaxRanks);
+    read_ranks("WORLD_SIZE", *world, "RANK", "LOCAL_RANK");
     if (const auto addr = get("MASTER_ADDR")) info.master_addr = *addr;
     else if (info.world_size > 1) throw UsageError("WORLD_SIZE=" + *world + " is set but MASTER_ADDR is not");
   } else if (const auto ntasks = get("SLURM_NTASKS")) {
     info.launcher = "slurm";
-    info.world_size = ParseInt("SLURM_NTASKS", *ntasks, 1, kMaxRanks);
-    const auto procid = get("SLURM_PROCID");
-    if (!procid) throw UsageError("SLURM_NTASKS=" + *ntasks + " is set but SLURM_PROCID is not");
-    info.rank = ParseInt("SLURM_PROCID", *procid, 0, info.world_size - 1);
-    if (const auto local = get("SLURM_LOCALID")) info.local_rank = ParseInt("SLURM_LOCALID", *local, 0, kMaxRanks);
+    read_ranks("SLURM_NTASKS", *ntasks, "SLURM_PROCID", "SLURM_LOCALID");
     if (const auto addr = get("MASTER_ADDR")) {
       info.master_addr = *addr;
     } else if (info.world_size > 1) {
