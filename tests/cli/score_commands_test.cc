@@ -387,7 +387,9 @@ TEST_F(ScoreCommandsTest, BadInputsAreRefusedWithExitOneAndNoReport) {
   };
   const std::string clf = dir_->File("clf.pt");
   const std::vector<Case> cases = {
-      {{"--split", "xsub:test", "--generated", dir_->File("mm.npz")}, "millimetres"},
+      // Millimetres said to be metres (auto would read them as millimetres, below).
+      {{"--split", "xsub:test", "--generated", dir_->File("mm.npz"), "--units", "m"}, "millimetres"},
+      {{"--split", "xsub:test", "--generated", dir_->File("mm.npz"), "--units", "inch"}, "--units"},
       {{"--split", "xsub:test", "--generated", dir_->File("lab.npz")}, "label 5"},
       {{"--split", "xsub:test", "--generated", gen_, "--per-class", "100"}, "has 6 generated samples"},
       {{"--split", "xsub:test", "--generated", gen_, "--preset", "ntu"}, "300"},
@@ -410,6 +412,25 @@ TEST_F(ScoreCommandsTest, BadInputsAreRefusedWithExitOneAndNoReport) {
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir_->File("bad/metrics.json"))) << c.needle;
   }
+  // --units auto (the default) reads the millimetres off the pose spread and scores
+  // them as the same poses in metres.
+  WriteGenerated(data_, dir_->File("m.npz"), 0.02, 1.0);
+  for (const char* which : {"m", "mm"}) {
+    const CommandResult r =
+        RunDsag({"metrics", "score", "--real", data_, "--split", "xsub:test", "--generated",
+                 dir_->File(std::string(which) + ".npz"), "--repeats", "2", "--out", dir_->File(std::string("u_") + which), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const auto read = [&](const char* which) {
+    std::ifstream in(dir_->File(std::string("u_") + which + "/metrics.json"));
+    return nlohmann::json::parse(in);
+  };
+  const auto m = read("m"), mm = read("mm");
+  EXPECT_EQ(mm["inputs"]["generated"]["canonical"]["units"], "mm");
+  EXPECT_EQ(mm["inputs"]["generated"]["canonical"]["units_how"], "detected");
+  EXPECT_EQ(m["inputs"]["generated"]["canonical"]["units"], "m");
+  EXPECT_EQ(m["inputs"]["real"]["canonical"]["units_how"], "assumed");  // a dataset
+  EXPECT_NEAR(mm["summary"]["mmd_a"]["mean"].get<double>(), m["summary"]["mmd_a"]["mean"].get<double>(), 1e-4);
 }
 
 }  // namespace
