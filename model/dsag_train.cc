@@ -391,7 +391,7 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       group->AverageGradients(net->parameters(), &step_loss);
       optimizer.step();
       const double n = static_cast<double>(items.size());
-      const double total = world > 1 ? step_loss[0] : loss.total.item<double>();
+      const double total = step_loss[0];  // this rank's loss with one rank, else the ranks' mean
       if (!std::isfinite(total))
         throw core::InputError(r.data_path, "training",
                                fmt::format("the loss became {} at epoch {} (lower learning_rate?)", total, epoch + 1));
