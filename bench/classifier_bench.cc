@@ -14,6 +14,7 @@
 
 #include <torch/csrc/autograd/profiler_legacy.h>
 
+#include "classifier/checkpoint.h"
 #include "classifier/ctrgcn.h"
 #include "classifier/graph.h"
 #include "core/skeleton.h"
@@ -60,8 +61,11 @@ int main(int argc, char** argv) {
   if (!channels.empty()) spec.channels = ints(channels);
   if (!strides.empty()) spec.strides = ints(strides);
   if (window > 0) spec.window = window;
-  dsag::classifier::CtrGcn model(spec, classes, s.num_joints(), dsag::classifier::SpatialGraph(s.parents));
-  dsag::classifier::InitLikeReference(*model);
+  dsag::classifier::ClassifierInfo info;
+  info.spec = spec;
+  info.skeleton = s;
+  info.class_names.assign(classes, "");
+  const dsag::classifier::Network model = dsag::classifier::MakeNetwork(info);
   const torch::Tensor x = torch::randn({batch, 3, spec.window, s.num_joints(), spec.num_person});
   const torch::Tensor y = torch::randint(0, classes, {batch}, torch::kInt64);
   torch::optim::SGD opt(model->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9).nesterov(true));

@@ -4,7 +4,7 @@
 dsag_library(classifier_base SOURCES graph.cc arch.cc input.cc DEPS dsag_core)
 if(DSAG_WITH_TORCH)
   dsag_library(classifier
-    SOURCES ctrgcn.cc checkpoint.cc data.cc train.cc extractor.cc distributed.cc
+    SOURCES ctrgcn.cc a2m_gru.cc checkpoint.cc data.cc train.cc extractor.cc distributed.cc
     DEPS dsag_classifier_base dsag_core dsag_formats TBB::tbb nlohmann_json::nlohmann_json
          ${TORCH_LIBRARIES})
   target_precompile_headers(dsag_classifier PRIVATE <torch/torch.h>)

@@ -7,6 +7,8 @@
 #include <set>
 #include <sstream>
 
+#include "classifier/a2m_gru.h"
+#include "classifier/ctrgcn.h"
 #include "classifier/graph.h"
 #include "core/error.h"
 #include "formats/npy.h"
@@ -37,6 +39,10 @@ nlohmann::ordered_json ToJson(const ClassifierInfo& info) {
   j["num_person"] = info.spec.num_person;
   j["window"] = info.spec.window;
   j["dropout"] = info.spec.dropout;
+  if (info.spec.IsGru()) {
+    j["features"] = info.spec.features;
+    j["hidden_init"] = info.spec.hidden_init;
+  }
   j["topology"] = info.skeleton.Id();
   j["num_joints"] = info.skeleton.num_joints();
   j["joint_names"] = info.skeleton.names;
@@ -52,6 +58,7 @@ nlohmann::ordered_json ToJson(const ClassifierInfo& info) {
                     {"crop_train", {info.transform.crop_min, info.transform.crop_max}},
                     {"crop_eval", info.transform.crop_eval},
                     {"rotation", info.transform.rotation},
+                    {"consecutive", info.transform.consecutive},
                     {"resize", "linear, align_corners=False"}};
   j["training"] = info.training;
   j["results"] = info.results;
@@ -77,6 +84,12 @@ ClassifierInfo InfoFromJson(const nlohmann::json& j, const std::string& source) 
     info.spec.num_person = field("num_person").get<int>();
     info.spec.window = field("window").get<int>();
     info.spec.dropout = field("dropout").get<double>();
+    if (info.spec.IsGru()) {
+      info.spec.features = field("features").get<int>();
+      info.spec.hidden_init = field("hidden_init").get<std::string>();
+    } else if (info.spec.arch != "ctrgcn" && info.spec.arch != "ctrgcn-lite") {
+      throw core::InputError(source, "arch", "'" + info.spec.arch + "': expected ctrgcn, ctrgcn-lite or a2m-gru");
+    }
     if (const std::string why = info.spec.Check(); !why.empty())
       throw core::InputError(source, "channels", why);
     info.skeleton = core::SkeletonFromId(field("topology").get<std::string>());
@@ -97,6 +110,8 @@ ClassifierInfo InfoFromJson(const nlohmann::json& j, const std::string& source) 
     info.transform.crop_max = t.at("crop_train").at(1).get<double>();
     info.transform.crop_eval = t.at("crop_eval").get<double>();
     info.transform.rotation = t.at("rotation").get<double>();
+    // Sidecars before a2m-gru have no "consecutive": the crop ratios.
+    info.transform.consecutive = t.value("consecutive", false);
     if (const std::string why = info.transform.Check(); !why.empty())
       throw core::InputError(source, "transform", why);
     if (info.transform.center_joint >= info.skeleton.num_joints())
@@ -113,11 +128,13 @@ ClassifierInfo InfoFromJson(const nlohmann::json& j, const std::string& source) 
   }
 }
 
-CtrGcn MakeNetwork(const ClassifierInfo& info) {
-  CtrGcn model(info.spec, static_cast<int>(info.class_names.size()), info.skeleton.num_joints(),
-               SpatialGraph(info.skeleton.parents));
+Network MakeNetwork(const ClassifierInfo& info) {
+  const int classes = static_cast<int>(info.class_names.size());
+  // a2m-gru keeps nn.GRU's and nn.Linear's own initialisation, as the reference.
+  if (info.spec.IsGru()) return A2mGru(info.spec, classes, info.skeleton.num_joints()).ptr();
+  CtrGcn model(info.spec, classes, info.skeleton.num_joints(), SpatialGraph(info.skeleton.parents));
   InitLikeReference(*model);
-  return model;
+  return model.ptr();
 }
 
 std::vector<formats::TorchTensor> ExportState(torch::nn::Module& module) {
@@ -206,7 +223,7 @@ void SaveOptimizerAtomic(const torch::optim::Optimizer& optimizer, const std::st
   formats::WriteFileAtomic(path, bytes.str());
 }
 
-void SaveClassifier(const std::string& path, CtrGcnImpl& model, const ClassifierInfo& info) {
+void SaveClassifier(const std::string& path, NetworkImpl& model, const ClassifierInfo& info) {
   const std::vector<uint8_t> bytes = formats::SerializeTorchStateDict(ExportState(model));
   formats::WriteFileAtomic(path, bytes.data(), bytes.size());
   const std::string text = ToJson(info).dump(2) + "\n";

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "classifier/arch.h"
-#include "classifier/ctrgcn.h"
+#include "classifier/network.h"
 #include "classifier/input.h"
 #include "core/skeleton.h"
 #include "formats/torch_state_dict.h"
@@ -49,9 +49,9 @@ nlohmann::ordered_json ToJson(const ClassifierInfo& info);
 // or inconsistent.
 ClassifierInfo InfoFromJson(const nlohmann::json& j, const std::string& source);
 
-// A fresh network for `info` (reference initialisation from libtorch's
-// generator: seed it first).
-CtrGcn MakeNetwork(const ClassifierInfo& info);
+// A fresh network for `info`, of its spec's architecture (the reference's
+// initialisation from libtorch's generator: seed it first).
+Network MakeNetwork(const ClassifierInfo& info);
 
 // The module's parameters and buffers as state_dict tensors (contiguous copies).
 std::vector<formats::TorchTensor> ExportState(torch::nn::Module& module);
@@ -63,11 +63,11 @@ void ImportState(torch::nn::Module& module, const std::vector<formats::TorchTens
 
 struct LoadedClassifier {
   ClassifierInfo info;
-  CtrGcn model{nullptr};
+  Network model;
 };
 
 // Writes the weights and the sidecar, each atomically (weights first).
-void SaveClassifier(const std::string& path, CtrGcnImpl& model, const ClassifierInfo& info);
+void SaveClassifier(const std::string& path, NetworkImpl& model, const ClassifierInfo& info);
 // Reads both and checks them against each other; the model is in eval mode.
 LoadedClassifier LoadClassifier(const std::string& path);
 

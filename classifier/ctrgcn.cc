@@ -248,7 +248,8 @@ TORCH_MODULE(TcnGcnUnit);
 
 CtrGcnImpl::CtrGcnImpl(const ArchSpec& spec, int num_class, int num_point,
                        const std::vector<float>& graph)
-    : spec_(spec), num_class_(num_class), num_point_(num_point) {
+    : NetworkImpl(spec, num_class, num_point) {
+  if (spec.IsGru()) throw std::invalid_argument("CtrGcn: " + spec.arch + " is not a CTR-GCN shape");
   if (const std::string why = spec.Check(); !why.empty())
     throw std::invalid_argument("classifier arch " + spec.arch + ": " + why);
   if (graph.size() != static_cast<size_t>(3) * num_point * num_point)
@@ -278,12 +279,6 @@ Output CtrGcnImpl::Forward(const torch::Tensor& input) {
   torch::Tensor features = x.view({n, m, c_new, -1}).mean(3).mean(1);
   torch::Tensor f = drop_ ? drop_(features) : features;
   return {fc_(f), features};
-}
-
-int64_t CtrGcnImpl::NumParameters() const {
-  int64_t total = 0;
-  for (const auto& p : parameters()) total += p.numel();
-  return total;
 }
 
 int64_t CtrGcnImpl::MacsPerSample() const {

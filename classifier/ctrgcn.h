@@ -11,39 +11,22 @@
 #include <vector>
 
 #include "classifier/arch.h"
+#include "classifier/network.h"
 
 namespace dsag::classifier {
 
-// The output of a forward pass: logits (N, classes) and the pooled features
-// (N, C_last) before the final linear layer (the features FID uses).
-struct Output {
-  torch::Tensor logits;
-  torch::Tensor features;
-};
-
-class CtrGcnImpl : public torch::nn::Module {
+// Output::features: the pooled (N, C_last) before the final layer.
+class CtrGcnImpl : public NetworkImpl {
  public:
   // `graph`: (3, V, V) from SpatialGraph; V = num_point.
   CtrGcnImpl(const ArchSpec& spec, int num_class, int num_point, const std::vector<float>& graph);
 
   // x: (N, C=3, T, V, M) float32.
-  Output Forward(const torch::Tensor& x);
+  Output Forward(const torch::Tensor& x) override;
   torch::Tensor forward(const torch::Tensor& x) { return Forward(x).logits; }
-
-  const ArchSpec& spec() const { return spec_; }
-  int num_class() const { return num_class_; }
-  int num_point() const { return num_point_; }
-
-  // Trainable parameters (buffers not counted), as sum(p.numel()) over
-  // model.parameters() in the reference.
-  int64_t NumParameters() const;
-  // Multiply-accumulates of one forward pass on one sample (N = 1, T = window).
-  int64_t MacsPerSample() const;
+  int64_t MacsPerSample() const override;
 
  private:
-  ArchSpec spec_;
-  int num_class_ = 0;
-  int num_point_ = 0;
   torch::nn::BatchNorm1d data_bn_{nullptr};
   std::vector<std::shared_ptr<torch::nn::Module>> units_;
   torch::nn::Linear fc_{nullptr};
@@ -60,7 +43,5 @@ void SetFastEval(bool enabled);
 // fc ~ N(0, 2/num_class)), drawn from libtorch's generator: seed it first.
 void InitLikeReference(CtrGcnImpl& model);
 
-// Every parameter and buffer by its reference name, in registration order.
-std::vector<std::pair<std::string, torch::Tensor>> NamedState(torch::nn::Module& module);
 
 }  // namespace dsag::classifier

@@ -27,6 +27,15 @@ InputTransform DefaultTransform(const core::Skeleton& skeleton, int window, int 
   return t;
 }
 
+InputTransform TransformForArch(const ArchSpec& spec, const core::Skeleton& skeleton) {
+  InputTransform t = DefaultTransform(skeleton, spec.window, spec.num_person);
+  if (spec.IsGru()) {
+    t.center_joint = 0;
+    t.consecutive = true;
+  }
+  return t;
+}
+
 uint64_t SampleKey(uint64_t seed, int64_t epoch, int64_t index) {
   // splitmix64 over the three numbers: well mixed, cheap, fixed forever.
   uint64_t z = seed * 0x9E3779B97F4A7C15ull ^ (static_cast<uint64_t>(epoch) + 0x632BE59BD9B4E019ull);
@@ -47,7 +56,15 @@ void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uin
 
   // Crop (valid_crop_resize).
   int begin = 0, length = valid;
-  if (train) {
+  if (tr.consecutive) {
+    length = std::min(valid, T);
+    if (train) {
+      std::uniform_int_distribution<int> offset(0, valid - length);
+      begin = offset(rng);
+    } else {
+      begin = (valid - length) / 2;
+    }
+  } else if (train) {
     const double p = unit(rng) * (tr.crop_max - tr.crop_min) + tr.crop_min;
     length = std::min(std::max(static_cast<int>(std::floor(valid * p)), T), valid);
     std::uniform_int_distribution<int> offset(0, valid - length);

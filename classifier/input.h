@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "classifier/arch.h"
 #include "core/sequence.h"
 #include "core/skeleton.h"
 
@@ -24,6 +25,10 @@ struct InputTransform {
   // takes the centred crop_eval ratio. Then linear resize to `window`
   // (F.interpolate bilinear, align_corners=False, along time).
   double crop_min = 0.5, crop_max = 1.0, crop_eval = 0.95;
+  // Instead of the crop ratios: `window` consecutive frames, unresized, as
+  // action2motion samples its clips (a random start in training, the centred
+  // window in evaluation); a sequence shorter than `window` is resized to it.
+  bool consecutive = false;
   // Training rotation: angles uniform in ±rotation radians about x, y and z,
   // R = Rz·Ry·Rx as random_rot builds it; 0 turns it off.
   double rotation = 0.3;
@@ -34,6 +39,12 @@ struct InputTransform {
 // The transform for a skeleton: centred on spine_mid (ntu25) or spine1 (the
 // SMPL family), CTR-GCN's joint 2 of NTU's 1-based Kinect order.
 InputTransform DefaultTransform(const core::Skeleton& skeleton, int window, int num_person);
+
+// The transform an architecture reads: CTR-GCN's DefaultTransform at the
+// spec's window and persons; a2m-gru's action2motion input (the clip centred
+// on the root joint of its first frame, as its dataset subtracts
+// pose[0, 0], `window` consecutive frames).
+InputTransform TransformForArch(const ArchSpec& spec, const core::Skeleton& skeleton);
 
 using core::JointsView;
 

@@ -62,7 +62,7 @@ void SplitValidation(const MotionSet& set, double fraction, uint64_t seed,
   std::sort(val->begin(), val->end());
 }
 
-double Accuracy(CtrGcnImpl& model, const MotionSet& set, const std::vector<int64_t>& items,
+double Accuracy(NetworkImpl& model, const MotionSet& set, const std::vector<int64_t>& items,
                 const std::vector<int>& class_of_label, const InputTransform& tr, int batch) {
   if (items.empty()) return std::nan("");
   torch::NoGradGuard no_grad;
@@ -114,7 +114,7 @@ std::vector<EpochLog> LogFromJson(const nlohmann::json& a) {
 }  // namespace
 
 void TrainOptions::Bind(formats::ConfigBinder* b) {
-  b->Bind("arch", &arch, "ctrgcn | ctrgcn-lite");
+  b->Bind("arch", &arch, "ctrgcn | ctrgcn-lite | a2m-gru");
   b->Bind("epochs", &epochs, "training epochs (0: write the initialised network)");
   b->Bind("batch_size", &batch_size, "samples per SGD step");
   b->Bind("base_lr", &base_lr, "learning rate after warm-up");
@@ -135,7 +135,8 @@ void TrainOptions::Bind(formats::ConfigBinder* b) {
 }
 
 std::string TrainOptions::Check() const {
-  if (arch != "ctrgcn" && arch != "ctrgcn-lite") return "arch must be ctrgcn or ctrgcn-lite";
+  if (arch != "ctrgcn" && arch != "ctrgcn-lite" && arch != "a2m-gru")
+    return "arch must be ctrgcn, ctrgcn-lite or a2m-gru";
   if (epochs < 0 || epochs > 100000) return "epochs must be in 0..100000";
   if (batch_size < 2 || batch_size > 65536) return "batch_size must be in 2..65536 (batch norm needs 2)";
   if (!(base_lr > 0 && std::isfinite(base_lr))) return "base_lr must be positive";
@@ -171,7 +172,7 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
     throw core::UsageError("classifier config: " + why);
   info.spec.dropout = o.dropout;
   info.skeleton = set.skeleton();
-  info.transform = DefaultTransform(info.skeleton, info.spec.window, info.spec.num_person);
+  info.transform = TransformForArch(info.spec, info.skeleton);
   info.transform.rotation = o.rotation;
   info.transform.crop_min = o.crop_min;
   std::vector<int> class_of_label(count.size(), -1);
@@ -209,7 +210,7 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
   const int world = group->world_size(), rank = group->rank();
   const bool main_rank = group->is_main();
   torch::manual_seed(static_cast<uint64_t>(o.seed));
-  CtrGcn model = MakeNetwork(info);
+  Network model = MakeNetwork(info);
   torch::optim::SGD optimizer(model->parameters(), torch::optim::SGDOptions(o.base_lr)
                                                        .momentum(o.momentum)
                                                        .nesterov(o.nesterov)
@@ -390,7 +391,7 @@ std::vector<int> MatchClasses(const ClassifierInfo& info, const MotionSet& set,
   return out;
 }
 
-Inference RunInference(CtrGcnImpl& model, const InputTransform& tr, const MotionSet& set,
+Inference RunInference(NetworkImpl& model, const InputTransform& tr, const MotionSet& set,
                        const std::vector<int>& class_of_label, int batch_size) {
   torch::NoGradGuard no_grad;
   torch::InferenceMode inference_mode;
@@ -398,7 +399,7 @@ Inference RunInference(CtrGcnImpl& model, const InputTransform& tr, const Motion
   Inference r;
   r.n = set.size();
   r.classes = model.num_class();
-  r.dim = model.spec().channels.back();
+  r.dim = model.feature_dim();
   r.logits.resize(static_cast<size_t>(r.n) * r.classes);
   r.features.resize(static_cast<size_t>(r.n) * r.dim);
   for (int64_t s = 0; s < r.n; s += batch_size) {

@@ -21,7 +21,7 @@ class ProcessGroup;  // classifier/distributed.h
 // configs/classifier.yaml binds onto this; every default is the CPU-sized
 // ctrgcn-lite schedule (configs/classifier_ctrgcn.yaml has the paper's).
 struct TrainOptions {
-  std::string arch = "ctrgcn-lite";
+  std::string arch = "ctrgcn-lite";  // ctrgcn | ctrgcn-lite | a2m-gru
   int epochs = 100;
   int batch_size = 16;
   // SGD with Nesterov momentum, CTR-GCN's schedule: linear warm-up over
@@ -37,9 +37,10 @@ struct TrainOptions {
   // Part of the training split held out to choose the best epoch (stratified
   // by class); never the test split.
   double val_fraction = 0.1;
-  int window = 0;  // 0: the architecture's (ctrgcn 64, ctrgcn-lite 32)
+  int window = 0;  // 0: the architecture's (ctrgcn 64, ctrgcn-lite 32, a2m-gru 60)
   // Another shape than the architecture's (empty: its own): channels and
-  // temporal stride per unit; the sidecar records what was used.
+  // temporal stride per unit (a2m-gru: the GRU layers' widths, no strides);
+  // the sidecar records what was used.
   std::vector<int> channels, strides;
   // Augmentation (classifier/input.h): rotation range in radians and the
   // smallest crop ratio. CTR-GCN's are 0.3 and 0.5 (configs/classifier_ctrgcn.yaml);
@@ -97,7 +98,7 @@ struct Inference {
   int classes = 0, dim = 0;
 };
 // Eval-mode forward over `set` (deterministic, no augmentation).
-Inference RunInference(CtrGcnImpl& model, const InputTransform& transform, const MotionSet& set,
+Inference RunInference(NetworkImpl& model, const InputTransform& transform, const MotionSet& set,
                        const std::vector<int>& class_of_label, int batch_size = 32);
 
 struct Evaluation {

@@ -52,8 +52,11 @@ int Describe(const DescribeOptions& o) {
   const core::Skeleton skeleton = core::SkeletonFromId(o.topology);
   const classifier::ArchSpec spec = classifier::SpecFromName(o.arch);
   if (o.num_classes < 1) throw core::UsageError("--num-classes must be at least 1");
-  classifier::CtrGcn model(spec, o.num_classes, skeleton.num_joints(),
-                           classifier::SpatialGraph(skeleton.parents));
+  ClassifierInfo info;
+  info.spec = spec;
+  info.skeleton = skeleton;
+  info.class_names.assign(o.num_classes, "");
+  const classifier::Network model = classifier::MakeNetwork(info);
   int64_t buffers = 0;
   for (const auto& b : model->buffers()) buffers += b.numel();
   nlohmann::ordered_json j;
@@ -67,7 +70,12 @@ int Describe(const DescribeOptions& o) {
   j["input"] = {3, spec.window, skeleton.num_joints(), spec.num_person};
   j["channels"] = spec.channels;
   j["strides"] = spec.strides;
-  j["features"] = spec.channels.back();
+  j["features"] = spec.FeatureDim();
+  if (spec.IsGru()) {
+    j["gru_layers"] = spec.channels.size();
+    j["gru_input"] = 3 * skeleton.num_joints() * spec.num_person;
+    j["hidden_init"] = spec.hidden_init;
+  }
   if (o.json) {
     PrintJson(j);
   } else {
@@ -77,7 +85,7 @@ int Describe(const DescribeOptions& o) {
               << fmt::format("  MACs per sample {:.3f} G\n", model->MacsPerSample() / 1e9)
               << fmt::format("  input           (N, 3, {}, {}, {})\n", spec.window,
                              skeleton.num_joints(), spec.num_person)
-              << fmt::format("  features        {}\n", spec.channels.back());
+              << fmt::format("  features        {}\n", spec.FeatureDim());
   }
   return kExitOk;
 }
@@ -343,8 +351,46 @@ int Features(const EvalCli& c) {
 struct ImportCli {
   std::string pytorch, topology, classes_from, out, arch = "ctrgcn", key;
   int first_source_id = 1;
+  int window = 0;  // 0: the architecture's
   bool json = false;
 };
+
+const formats::TorchTensor* FindTensor(const std::vector<formats::TorchTensor>& tensors,
+                                       const std::string& name) {
+  for (const auto& t : tensors)
+    if (t.name == name) return &t;
+  return nullptr;
+}
+
+// An action2motion GRU's shape read off its state_dict: layers (the
+// recurrent.weight_hh_l<k> present), hidden width, the tanh layer's width,
+// and actors from the input width (3 · joints · actors).
+void ShapeGruFromState(const std::vector<formats::TorchTensor>& tensors, const std::string& source,
+                       const core::Skeleton& skeleton, classifier::ArchSpec* spec) {
+  const auto find = [&](const std::string& name) { return FindTensor(tensors, name); };
+  const formats::TorchTensor* ih = find("recurrent.weight_ih_l0");
+  const formats::TorchTensor* hh = find("recurrent.weight_hh_l0");
+  const formats::TorchTensor* l1 = find("linear1.weight");
+  if (ih == nullptr || hh == nullptr || ih->shape.size() != 2 || hh->shape.size() != 2 || hh->shape[0] % 3 != 0)
+    throw core::InputError(source, "recurrent.weight_ih_l0",
+                           "missing or not 2-D: expected action2motion's MotionDiscriminator "
+                           "(recurrent = nn.GRU, linear1, linear2)");
+  if (l1 == nullptr || l1->shape.size() != 2)
+    throw core::InputError(source, "linear1.weight", "missing or not 2-D: expected (features, hidden)");
+  int layers = 0;
+  while (find("recurrent.weight_hh_l" + std::to_string(layers))) ++layers;
+  const int hidden = static_cast<int>(hh->shape[1]);
+  const int64_t width = ih->shape[1], per_actor = 3 * skeleton.num_joints();
+  if (width % per_actor != 0 || width / per_actor < 1 || width / per_actor > 8)
+    throw core::InputError(source, "recurrent.weight_ih_l0",
+                           fmt::format("reads {} values per frame; {} has {} joints, so expected a multiple "
+                                       "of {} (3 per joint and actor): is --topology right?",
+                                       width, skeleton.Id(), skeleton.num_joints(), per_actor));
+  spec->channels.assign(layers, hidden);
+  spec->features = static_cast<int>(l1->shape[0]);
+  spec->num_person = static_cast<int>(width / per_actor);
+  if (const std::string why = spec->Check(); !why.empty()) throw core::InputError(source, "recurrent", why);
+}
 
 int Import(const ImportCli& c) {
   CheckOutputPath(c.out, "--out");
@@ -352,17 +398,22 @@ int Import(const ImportCli& c) {
                           {{c.pytorch, "--pytorch"}, {c.classes_from, "--classes-from"}});
   const std::vector<formats::TorchTensor> tensors =
       formats::ReadTorchStateDict(c.pytorch, formats::TorchReadOptions{c.key});
-  const formats::TorchTensor* fc = nullptr;
-  for (const auto& t : tensors)
-    if (t.name == "fc.weight") fc = &t;
-  if (fc == nullptr || fc->shape.size() != 2)
-    throw core::InputError(c.pytorch, "fc.weight",
-                           "missing or not 2-D: expected CTR-GCN's final layer (classes, features)");
-  const int rows = static_cast<int>(fc->shape[0]);
   ClassifierInfo info;
   info.spec = classifier::SpecFromName(c.arch);
   info.skeleton = core::SkeletonFromId(c.topology);
-  info.transform = classifier::DefaultTransform(info.skeleton, info.spec.window, info.spec.num_person);
+  if (c.window != 0) {
+    if (c.window < 8 || c.window > 4096) throw core::UsageError("--window must be in 8..4096");
+    info.spec.window = c.window;
+  }
+  const auto find = [&](const std::string& name) { return FindTensor(tensors, name); };
+  if (info.spec.IsGru()) ShapeGruFromState(tensors, c.pytorch, info.skeleton, &info.spec);
+  const std::string last_layer = info.spec.IsGru() ? "linear2.weight" : "fc.weight";
+  const formats::TorchTensor* fc = find(last_layer);
+  if (fc == nullptr || fc->shape.size() != 2)
+    throw core::InputError(c.pytorch, last_layer,
+                           "missing or not 2-D: expected " + c.arch + "'s final layer (classes, features)");
+  const int rows = static_cast<int>(fc->shape[0]);
+  info.transform = classifier::TransformForArch(info.spec, info.skeleton);
   // Row r of the network is source id r + first_source_id (NTU: action r + 1).
   const formats::DatasetReader reader(c.classes_from);
   std::vector<std::string> names(rows);
@@ -384,7 +435,7 @@ int Import(const ImportCli& c) {
   }
   info.dsag_version = core::Version();
   info.training = {{"imported_from", c.pytorch}, {"first_source_id", c.first_source_id}};
-  classifier::CtrGcn model = classifier::MakeNetwork(info);
+  const classifier::Network model = classifier::MakeNetwork(info);
   classifier::ImportState(*model, tensors, c.pytorch);
   model->eval();
   classifier::SaveClassifier(c.out, *model, info);
@@ -412,7 +463,7 @@ int Export(const std::string& model_path, const std::string& out, bool json) {
 }  // namespace
 
 int RunClassifier(int argc, char** argv) {
-  CLI::App app("The built-in skeleton classifier (CTR-GCN in libtorch): docs/CLASSIFIER.md",
+  CLI::App app("The built-in skeleton classifiers (CTR-GCN, action2motion's GRU; libtorch): docs/CLASSIFIER.md",
                "dsag classifier");
   app.require_subcommand(1);
   CommonOptions common;
@@ -420,7 +471,7 @@ int RunClassifier(int argc, char** argv) {
 
   DescribeOptions describe;
   CLI::App* d = app.add_subcommand("describe", "Shape, parameter count and cost of an architecture");
-  d->add_option("--arch", describe.arch, "ctrgcn | ctrgcn-lite")->capture_default_str();
+  d->add_option("--arch", describe.arch, "ctrgcn | ctrgcn-lite | a2m-gru")->capture_default_str();
   d->add_option("--topology", describe.topology, "smplh52 | smplx55 | smpl24 | ntu25 | h36m32")->capture_default_str();
   d->add_option("--num-classes", describe.num_classes, "Output classes")->capture_default_str();
   d->add_flag("--json", describe.json, "Print one JSON object");
@@ -430,7 +481,7 @@ int RunClassifier(int argc, char** argv) {
   CLI::App* t = app.add_subcommand("train", "Train on a dataset's training split");
   t->add_option("--data", train.data, "Dataset .h5")->required();
   t->add_option("--split", train.split, "xsub | xset | NAME[:train], or all")->capture_default_str();
-  t->add_option("--arch", train.arch, "ctrgcn | ctrgcn-lite (default: the config's, ctrgcn-lite)");
+  t->add_option("--arch", train.arch, "ctrgcn | ctrgcn-lite | a2m-gru (default: the config's, ctrgcn-lite)");
   t->add_option("--config", train.config, "YAML config (configs/classifier.yaml)");
   t->add_option("--set", train.sets, "key=value config overrides (repeatable)");
   t->add_option("--epochs", train.epochs, "Epochs (0: write the initialised network; default: the config's)")->default_str("");
@@ -471,11 +522,12 @@ int RunClassifier(int argc, char** argv) {
   f->add_option("--logits", feats.logits, "Logits .npy, (N, classes) float32");
 
   ImportCli imp;
-  CLI::App* i = app.add_subcommand("import", "A PyTorch CTR-GCN state_dict -> a dsag classifier");
+  CLI::App* i = app.add_subcommand("import", "A PyTorch CTR-GCN or action2motion GRU state_dict -> a dsag classifier");
   i->add_option("--pytorch", imp.pytorch, "torch.save(model.state_dict()) file")->required();
   i->add_option("--topology", imp.topology, "Skeleton the weights were trained on")->required();
   i->add_option("--classes-from", imp.classes_from, "Dataset .h5 whose class table names the outputs")->required();
-  i->add_option("--arch", imp.arch, "ctrgcn | ctrgcn-lite")->capture_default_str();
+  i->add_option("--arch", imp.arch, "ctrgcn | ctrgcn-lite | a2m-gru (its layers, widths and actors are read off the weights)")->capture_default_str();
+  i->add_option("--window", imp.window, "Frames of the network's input (default: the architecture's: 64, 32, 60)");
   i->add_option("--first-source-id", imp.first_source_id, "Source id of output row 0 (NTU: action 1)")
       ->capture_default_str();
   i->add_option("--key", imp.key, "Key of the state_dict inside a checkpoint dict");

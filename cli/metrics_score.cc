@@ -84,7 +84,7 @@ void AttachFeatures(Extractor& e, const formats::MotionSet& set, const std::stri
   side->target.resize(side->n);
   for (int64_t i = 0; i < side->n; ++i) side->target[i] = class_of_label[set.label(i)];
   // A TorchScript module's width is known once it ran (or from its sidecar).
-  side->feature_dim = e.info().spec.channels.empty() ? -1 : e.info().spec.channels.back();
+  side->feature_dim = e.info().spec.FeatureDim() > 0 ? e.info().spec.FeatureDim() : -1;
   side->num_logits = static_cast<int>(e.info().class_names.size());
   *cache_hit = false;
   if (!cache_file.empty() && fs::exists(cache_file)) {

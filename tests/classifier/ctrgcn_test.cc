@@ -112,7 +112,7 @@ TEST(CheckpointTest, SavesAndLoadsWeightsAndSidecar) {
   info.class_names = {"a", "b", "c"};
   info.class_source_ids = {1, 2, 7};
   torch::manual_seed(0);
-  CtrGcn m = MakeNetwork(info);
+  Network m = MakeNetwork(info);
   m->eval();
   const std::string path = dir.File("clf.pt");
   SaveClassifier(path, *m, info);
@@ -132,7 +132,7 @@ TEST(CheckpointTest, RefusesAStateDictThatDoesNotFitNamingTheTensors) {
   info.transform = DefaultTransform(info.skeleton, info.spec.window, 2);
   info.class_names = {"a", "b"};
   info.class_source_ids = {1, 2};
-  CtrGcn m = MakeNetwork(info);
+  Network m = MakeNetwork(info);
   std::vector<formats::TorchTensor> state = ExportState(*m);
   state.erase(state.begin());                           // data_bn.weight missing
   state.back().shape = {3};                             // fc.bias misshapen

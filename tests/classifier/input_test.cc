@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 #include "core/skeleton.h"
 
@@ -54,6 +55,43 @@ TEST(InputTransformTest, EvalCropsTheCentreAndResizesLikeInterpolateAlignCorners
     // A one-actor sequence leaves the second slot zero.
     for (int c = 0; c < 3; ++c) EXPECT_EQ(Sample(out, tr, V, c, t, 2, 1), 0.0f);
   }
+}
+
+TEST(InputTransformTest, A2mGruTakesConsecutiveFramesCentredOnTheRootOfTheFirst) {
+  const core::Skeleton smpl = core::SkeletonFromId("smpl24");
+  InputTransform tr = TransformForArch(A2mGruSpec(), smpl);
+  EXPECT_TRUE(tr.consecutive);
+  EXPECT_EQ(tr.window, 60);
+  EXPECT_EQ(tr.num_person, 1);
+  EXPECT_EQ(tr.center_joint, 0);
+  EXPECT_FALSE(TransformForArch(CtrGcnLiteSpec(), smpl).consecutive);
+  tr.rotation = 0;
+  const int V = 24;
+  const std::vector<float> joints = Ramp(100, 1, V);
+  std::vector<float> out(3 * 60 * V);
+  // Evaluation: the centred 60 frames, 20..79, unresized, minus the root of frame 0.
+  BuildSample({joints.data(), 100, 1, V}, tr, false, 0, out.data());
+  for (int t = 0; t < 60; ++t) {
+    EXPECT_FLOAT_EQ(Sample(out, tr, V, 0, t, 5, 0), 20.0f + t) << t;
+    EXPECT_FLOAT_EQ(Sample(out, tr, V, 1, t, 5, 0), 5.0f);
+    EXPECT_FLOAT_EQ(Sample(out, tr, V, 2, t, 5, 0), 0.5f * (20 + t));
+  }
+  // Training: 60 consecutive frames from a start that depends on the key.
+  std::set<float> starts;
+  for (int k = 0; k < 20; ++k) {
+    BuildSample({joints.data(), 100, 1, V}, tr, true, SampleKey(1, 0, k), out.data());
+    const float first = Sample(out, tr, V, 0, 0, 0, 0);
+    for (int t = 0; t < 60; ++t) ASSERT_FLOAT_EQ(Sample(out, tr, V, 0, t, 0, 0), first + t);
+    EXPECT_GE(first, 0.0f);
+    EXPECT_LE(first, 40.0f);
+    starts.insert(first);
+  }
+  EXPECT_GT(starts.size(), 5u);
+  // A clip shorter than the window is resized to it (the ends stay the ends).
+  const std::vector<float> short_clip = Ramp(30, 1, V);
+  BuildSample({short_clip.data(), 30, 1, V}, tr, false, 0, out.data());
+  EXPECT_FLOAT_EQ(Sample(out, tr, V, 0, 0, 0, 0), 0.0f);
+  EXPECT_FLOAT_EQ(Sample(out, tr, V, 0, 59, 0, 0), 29.0f);
 }
 
 TEST(InputTransformTest, TrainingAugmentationDependsOnTheKeyOnlyAndKeepsDistances) {

@@ -9,7 +9,7 @@
 
 namespace dsag::classifier {
 
-inline void PerturbForEval(CtrGcnImpl& model, double alpha) {
+inline void PerturbForEval(torch::nn::Module& model, double alpha) {
   torch::NoGradGuard g;
   for (auto& [n, t] : NamedState(model)) {
     if (n.find("running_mean") != std::string::npos) t.uniform_(-0.2, 0.2);

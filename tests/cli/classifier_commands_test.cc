@@ -185,6 +185,57 @@ TEST_F(ClassifierCommandsTest, ExportAndImportRoundTripAndImportChecksTheClasses
   EXPECT_EQ(formats::ReadNpy(dir_->File("fi.npy")).ToFloat(), formats::ReadNpy(dir_->File("fo.npy")).ToFloat());
 }
 
+TEST_F(ClassifierCommandsTest, A2mGruTrainsEvaluatesAndItsWeightsImport) {
+  const CommandResult d = RunDsag({"classifier", "describe", "--arch", "a2m-gru", "--topology", "smpl24",
+                                   "--num-classes", "12", "--json"});
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  const nlohmann::json dj = nlohmann::json::parse(d.out);
+  EXPECT_EQ(dj["parameters"], 180882);  // action2motion's HumanAct12 evaluator
+  EXPECT_EQ(dj["features"], 30);
+  EXPECT_EQ(dj["gru_input"], 72);
+
+  const CommandResult t = RunDsag({"classifier", "train", "--data", data_, "--split", "xsub", "--arch",
+                                   "a2m-gru", "--epochs", "2", "--set", "batch_size=4", "--out",
+                                   dir_->File("gru.pt"), "--json", "--threads", "2"});
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  const nlohmann::json side = nlohmann::json::parse(Slurp(dir_->File("gru.json")));
+  EXPECT_EQ(side["arch"], "a2m-gru");
+  EXPECT_EQ(side["features"], 30);
+  EXPECT_EQ(side["hidden_init"], "randn");
+  EXPECT_EQ(side["num_person"], 1);
+  EXPECT_EQ(side["transform"]["consecutive"], true);
+  EXPECT_EQ(side["transform"]["window"], 60);
+  EXPECT_EQ(side["transform"]["center_joint_name"], "pelvis");
+  const CommandResult e = RunDsag({"classifier", "eval", "--data", data_, "--split", "xsub:test",
+                                   "--model", dir_->File("gru.pt"), "--json"});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(nlohmann::json::parse(e.out)["n"], 9);
+  const CommandResult f = RunDsag({"classifier", "features", "--data", data_, "--split", "all", "--model",
+                                   dir_->File("gru.pt"), "--out", dir_->File("gru_f.npy")});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const formats::NpyArray feats = formats::ReadNpy(dir_->File("gru_f.npy"));
+  EXPECT_EQ(feats.shape, (std::vector<int64_t>{18, 30}));
+  for (float v : feats.ToFloat()) ASSERT_LE(std::abs(v), 1.0f);  // tanh
+
+  // Its state_dict goes out and back in; the shape is read off the weights.
+  ASSERT_EQ(RunDsag({"classifier", "export", dir_->File("gru.pt"), "--out", dir_->File("gru_sd.pt")}).exit_code, 0);
+  const std::string ids123 = WriteData(*dir_, "gru_ids123.h5", {1, 2, 3});
+  const CommandResult wrong = RunDsag({"classifier", "import", "--pytorch", dir_->File("gru_sd.pt"), "--arch",
+                                       "a2m-gru", "--topology", "smpl24", "--classes-from", ids123, "--out",
+                                       dir_->File("gru_imp.pt")});
+  EXPECT_EQ(wrong.exit_code, 1);
+  EXPECT_NE(wrong.err.find("is --topology right?"), std::string::npos) << wrong.err;
+  EXPECT_FALSE(fs::exists(dir_->File("gru_imp.pt")));
+  const CommandResult imp = RunDsag({"classifier", "import", "--pytorch", dir_->File("gru_sd.pt"), "--arch",
+                                     "a2m-gru", "--topology", "smplh52", "--classes-from", ids123, "--out",
+                                     dir_->File("gru_imp.pt")});
+  ASSERT_EQ(imp.exit_code, 0) << imp.err;
+  const CommandResult fi = RunDsag({"classifier", "features", "--data", ids123, "--split", "all", "--model",
+                                    dir_->File("gru_imp.pt"), "--out", dir_->File("gru_fi.npy")});
+  ASSERT_EQ(fi.exit_code, 0) << fi.err;
+  EXPECT_EQ(formats::ReadNpy(dir_->File("gru_fi.npy")).ToFloat(), feats.ToFloat());
+}
+
 #ifdef DSAG_WITH_GLOO
 TEST_F(ClassifierCommandsTest, TwoRanksUnderSlurmsEnvironmentTrainOneClassifier) {
   const int port = FreePort();
