@@ -1,6 +1,7 @@
 """PyTorch eager side of bench/classifier_vs_pytorch.sh: the restated
-reference CTR-GCN (tests/classifier/ctrgcn_reference.py), same shapes, threads
-and batch as bench/classifier_bench.cc; prints one JSON line.
+reference CTR-GCN (tests/classifier/ctrgcn_reference.py) or action2motion's
+GRU (tests/classifier/a2m_reference.py), same shapes, threads and batch as
+bench/classifier_bench.cc; prints one JSON line.
 
 usage: classifier_pytorch.py ARCH TOPOLOGY BATCH THREADS SECONDS [train]
 """
@@ -12,6 +13,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'tests', 'classifier'))
+import a2m_reference as A  # noqa: E402
 import ctrgcn_reference as R  # noqa: E402
 
 PARENTS = {
@@ -24,10 +26,14 @@ arch, topo, batch, threads, seconds = sys.argv[1], sys.argv[2], int(sys.argv[3])
 train = len(sys.argv) > 6 and sys.argv[6] == 'train'
 torch.set_num_threads(threads)
 torch.manual_seed(0)
-shape, window = (R.CTRGCN, 64) if arch == 'ctrgcn' else (R.CTRGCN_LITE, 32)
 parents = PARENTS[topo]
-model = R.Model(120, parents, **shape)
-x = torch.randn(batch, 3, window, len(parents), 2)
+if arch == 'a2m-gru':
+    model = A.MotionDiscriminator(3 * len(parents), output_size=120)
+    x = torch.randn(batch, len(parents), 3, 60)  # one actor, 60 frames, its (bs, J, 3, T) layout
+else:
+    shape, window = (R.CTRGCN, 64) if arch == 'ctrgcn' else (R.CTRGCN_LITE, 32)
+    model = R.Model(120, parents, **shape)
+    x = torch.randn(batch, 3, window, len(parents), 2)
 y = torch.randint(0, 120, (batch,))
 opt = torch.optim.SGD(model.parameters(), lr=0.01, momentum=0.9, nesterov=True)
 

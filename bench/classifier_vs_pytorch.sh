@@ -23,3 +23,5 @@ run ctrgcn-lite smplh52 16 train
 run ctrgcn ntu25 16 features
 run ctrgcn smplh52 4 features
 run ctrgcn smplh52 4 train
+run a2m-gru smplh52 16 features
+run a2m-gru smplh52 16 train

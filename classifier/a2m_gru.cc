@@ -1,5 +1,8 @@
 #include "classifier/a2m_gru.h"
 
+#include <ATen/Parallel.h>
+#include <cblas.h>
+
 #include <algorithm>
 #include <cstring>
 #include <random>
@@ -9,6 +12,74 @@
 namespace dsag::classifier {
 
 namespace nn = torch::nn;
+
+namespace {
+
+// exp for |x| <= 88 as 2^k · p(r), r = x - k·ln 2 in [-ln2/2, ln2/2], p the
+// degree-6 Taylor polynomial (relative error below 2e-7): a plain loop of it
+// vectorises, where std::exp per element took longer than the whole GRU.
+inline float FastExp(float x) {
+  x = x > 88.0f ? 88.0f : x;
+  x = x < -88.0f ? -88.0f : x;
+  // Round to nearest by the 1.5·2^23 trick (SSE2 has no vector round).
+  const float k = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
+  const float r = x - k * 0.693359375f + k * 2.12194440e-4f;
+  float p = 1.0f / 720;
+  p = p * r + 1.0f / 120;
+  p = p * r + 1.0f / 24;
+  p = p * r + 1.0f / 6;
+  p = p * r + 0.5f;
+  p = p * r + 1.0f;
+  p = p * r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(k) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return p * scale;
+}
+
+// One frame of PyTorch's GRU cell for one sequence: a = x W_ihᵀ + b_ih and
+// b = h W_hhᵀ + b_hh (3·hidden each, gates r, z, c), h the state, updated,
+// and copied to y. Restricted pointers and -fno-trapping-math let GCC
+// vectorise it (CMakeLists.txt).
+void Gates(const float* __restrict a, const float* __restrict b, float* __restrict h, float* __restrict y,
+           int hidden) {
+  const float* __restrict ar = a;
+  const float* __restrict az = a + hidden;
+  const float* __restrict ac = a + 2 * hidden;
+  const float* __restrict br = b;
+  const float* __restrict bz = b + hidden;
+  const float* __restrict bc = b + 2 * hidden;
+  for (int j = 0; j < hidden; ++j) {
+    const float r = 1.0f / (1.0f + FastExp(-(ar[j] + br[j])));
+    const float z = 1.0f / (1.0f + FastExp(-(az[j] + bz[j])));
+    const float c = 1.0f - 2.0f / (FastExp(2.0f * (ac[j] + r * bc[j])) + 1.0f);
+    const float next = (1.0f - z) * c + z * h[j];
+    h[j] = next;
+    y[j] = next;
+  }
+}
+
+// One GRU layer over `n` sequences of `t` frames, batch-major: x (n·t, in)
+// rows (sequence, frame), h (n, hidden) the initial state in, the last state
+// out, y (n·t, hidden) every state. PyTorch's cell: r = σ(x W_irᵀ + b_ir +
+// h W_hrᵀ + b_hr), z likewise, c = tanh(x W_icᵀ + b_ic + r ⊙ (h W_hcᵀ + b_hc)),
+// h' = (1 - z) ⊙ c + z ⊙ h. `gi` (n·t, 3·hidden) and `gh` (n, 3·hidden) are
+// scratch.
+void GruLayer(const float* x, int n, int t, int in, int hidden, const float* w_ih, const float* w_hh,
+              const float* b_ih, const float* b_hh, float* h, float* y, float* gi, float* gh) {
+  const int g = 3 * hidden;
+  for (int row = 0; row < n * t; ++row) std::memcpy(gi + static_cast<size_t>(row) * g, b_ih, g * sizeof(float));
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, n * t, g, in, 1.0f, x, in, w_ih, in, 1.0f, gi, g);
+  for (int step = 0; step < t; ++step) {
+    for (int i = 0; i < n; ++i) std::memcpy(gh + static_cast<size_t>(i) * g, b_hh, g * sizeof(float));
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, n, g, hidden, 1.0f, h, hidden, w_hh, hidden, 1.0f, gh, g);
+    for (int i = 0; i < n; ++i)
+      Gates(gi + (static_cast<size_t>(i) * t + step) * g, gh + static_cast<size_t>(i) * g,
+            h + static_cast<size_t>(i) * hidden, y + (static_cast<size_t>(i) * t + step) * hidden, hidden);
+  }
+}
+
+}  // namespace
 
 A2mGruImpl::A2mGruImpl(const ArchSpec& spec, int num_class, int num_point)
     : NetworkImpl(spec, num_class, num_point) {
@@ -53,12 +124,61 @@ Output A2mGruImpl::Forward(const torch::Tensor& x, const torch::Tensor& h0) {
     throw std::invalid_argument("A2mGru: expected input (N, 3, T, " + std::to_string(num_point_) + ", " +
                                 std::to_string(spec_.num_person) + ")");
   const int64_t n = x.size(0), t = x.size(2);
-  // (N, C, T, V, M) → (T, N, M, V, C) → (T, N, M·V·C).
-  const torch::Tensor seq = x.permute({2, 0, 4, 3, 1}).reshape({t, n, -1});
-  const torch::Tensor out = std::get<0>(recurrent_->forward(seq, h0));
-  const torch::Tensor features = torch::tanh(linear1_(out[t - 1]));
+  torch::Tensor last;
+  if (!is_training() && FastEvalEnabled() && !torch::GradMode::is_enabled()) {
+    last = FusedLastState(x, h0);
+  } else {
+    // (N, C, T, V, M) → (T, N, M, V, C) → (T, N, M·V·C).
+    const torch::Tensor seq = x.permute({2, 0, 4, 3, 1}).reshape({t, n, -1});
+    last = std::get<0>(recurrent_->forward(seq, h0))[t - 1];
+  }
+  const torch::Tensor features = torch::tanh(linear1_(last));
   const torch::Tensor f = drop_ ? drop_(features) : features;
   return {linear2_(f), features};
+}
+
+torch::Tensor A2mGruImpl::FusedLastState(const torch::Tensor& x, const torch::Tensor& h0) {
+  const int64_t n = x.size(0), t = x.size(2);
+  const int layers = static_cast<int>(spec_.channels.size()), hidden = spec_.channels[0];
+  // Batch-major: (N, C, T, V, M) → (N, T, M, V, C), one sequence's frames contiguous.
+  const torch::Tensor seq = x.permute({0, 2, 4, 3, 1}).contiguous().to(torch::kFloat32);
+  const int in0 = static_cast<int>(seq.numel() / std::max<int64_t>(n * t, 1));
+  std::vector<torch::Tensor> w_ih, w_hh, b_ih, b_hh;
+  for (int l = 0; l < layers; ++l) {
+    const std::string k = std::to_string(l);
+    w_ih.push_back(recurrent_->named_parameters()["weight_ih_l" + k].contiguous());
+    w_hh.push_back(recurrent_->named_parameters()["weight_hh_l" + k].contiguous());
+    b_ih.push_back(recurrent_->named_parameters()["bias_ih_l" + k].contiguous());
+    b_hh.push_back(recurrent_->named_parameters()["bias_hh_l" + k].contiguous());
+  }
+  const torch::Tensor h_in = h0.to(torch::kFloat32).contiguous();
+  torch::Tensor last = torch::empty({n, hidden});
+  const float* xs = seq.data_ptr<float>();
+  const float* hs = h_in.data_ptr<float>();
+  float* out = last.data_ptr<float>();
+  const int blas_threads = openblas_get_num_threads();
+  openblas_set_num_threads(1);
+  // The sequences are independent: spread them over libtorch's threads.
+  at::parallel_for(0, n, 1, [&](int64_t lo, int64_t hi) {
+    const int m = static_cast<int>(hi - lo), g = 3 * hidden;
+    std::vector<float> a(static_cast<size_t>(m) * t * hidden), b(static_cast<size_t>(m) * t * hidden);
+    std::vector<float> gi(static_cast<size_t>(m) * t * g), gh(static_cast<size_t>(m) * g), h(static_cast<size_t>(m) * hidden);
+    const float* input = xs + static_cast<size_t>(lo) * t * in0;
+    int width = in0;
+    for (int l = 0; l < layers; ++l) {
+      for (int i = 0; i < m; ++i)
+        std::memcpy(h.data() + static_cast<size_t>(i) * hidden, hs + (static_cast<size_t>(l) * n + lo + i) * hidden,
+                    hidden * sizeof(float));
+      float* y = (l % 2 == 0) ? b.data() : a.data();
+      GruLayer(input, m, static_cast<int>(t), width, hidden, w_ih[l].data_ptr<float>(), w_hh[l].data_ptr<float>(),
+               b_ih[l].data_ptr<float>(), b_hh[l].data_ptr<float>(), h.data(), y, gi.data(), gh.data());
+      input = y;
+      width = hidden;
+    }
+    std::memcpy(out + static_cast<size_t>(lo) * hidden, h.data(), static_cast<size_t>(m) * hidden * sizeof(float));
+  });
+  openblas_set_num_threads(blas_threads);
+  return last;
 }
 
 int64_t A2mGruImpl::MacsPerSample() const {

@@ -32,6 +32,10 @@ class A2mGruImpl : public NetworkImpl {
   torch::Tensor InitialHidden(const torch::Tensor& x) const;
 
  private:
+  // Eval without autograd (FastEvalEnabled): the GRU's last state (N, hidden)
+  // by GruLayer in a2m_gru.cc, the same function as nn::GRU to float rounding.
+  torch::Tensor FusedLastState(const torch::Tensor& x, const torch::Tensor& h0);
+
   torch::nn::GRU recurrent_{nullptr};
   torch::nn::Linear linear1_{nullptr}, linear2_{nullptr};
   torch::nn::Dropout drop_{nullptr};

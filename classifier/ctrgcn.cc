@@ -307,6 +307,7 @@ int64_t CtrGcnImpl::MacsPerSample() const {
 }
 
 void SetFastEval(bool enabled) { g_fast_eval = enabled; }
+bool FastEvalEnabled() { return g_fast_eval; }
 
 void InitLikeReference(CtrGcnImpl& model) {
   torch::NoGradGuard no_grad;

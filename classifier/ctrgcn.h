@@ -34,10 +34,6 @@ class CtrGcnImpl : public NetworkImpl {
 };
 TORCH_MODULE(CtrGcn);
 
-// Whether eval-mode forward passes take the reordered, batch-norm-folded
-// path (the default; the same function to float rounding) or the reference's
-// op order (for tests).
-void SetFastEval(bool enabled);
 
 // The reference's initialisation (conv_init, bn_init, weights_init,
 // fc ~ N(0, 2/num_class)), drawn from libtorch's generator: seed it first.

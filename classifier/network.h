@@ -53,6 +53,13 @@ class NetworkImpl : public torch::nn::Module {
 
 using Network = std::shared_ptr<NetworkImpl>;
 
+// Whether eval-mode forward passes take each network's fast path (the
+// default; the same function to float rounding: CTR-GCN reordered and
+// batch-norm-folded, a2m-gru's fused GRU) or libtorch's modules in the
+// reference's op order (for tests and benchmarks).
+void SetFastEval(bool enabled);
+bool FastEvalEnabled();
+
 // Every parameter and buffer by its reference name, in the reference's
 // state_dict order (per module, its parameters then its buffers).
 std::vector<std::pair<std::string, torch::Tensor>> NamedState(torch::nn::Module& module);

@@ -154,6 +154,26 @@ TEST(ClassifierInteropTest, A2mGruInitialStateIsPerSequenceAndDeterministic) {
   EXPECT_GT((z->Forward(clip).features - m->Forward(clip).features).abs().max().item<double>(), 1e-3);
 }
 
+TEST(ClassifierInteropTest, A2mGruFusedEvalEqualsLibtorchsGru) {
+  torch::manual_seed(3);
+  const Network m = MakeNetwork(A2mInfo("randn"));
+  m->eval();
+  // Ordinary inputs, and inputs 30 times larger that saturate every gate.
+  for (double scale : {0.5, 30.0}) {
+    const torch::Tensor x = torch::randn({5, 3, 60, 24, 1}) * scale;
+    Output fused, reference;
+    {
+      torch::InferenceMode g;
+      fused = m->Forward(x);
+      SetFastEval(false);
+      reference = m->Forward(x);
+      SetFastEval(true);
+    }
+    EXPECT_LE(RelativeError(fused.features, reference.features), 1e-5) << scale;
+    EXPECT_LE(RelativeError(fused.logits, reference.logits), 1e-5) << scale;
+  }
+}
+
 TEST(ClassifierInteropTest, A2mGruWeightsGoBothWaysWithPyTorch) {
   if (!HaveTorch()) GTEST_SKIP() << DSAG_PYTHON << " lacks torch";
   testing::TempDir dir;
