@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
       model->Forward(x);
     }
   };
-  step();  // warm-up
+  for (int w = 0; w < 5; ++w) step();  // warm-up: oneDNN creates its primitives in the first calls
   if (!profile.empty()) {
     torch::autograd::profiler::RecordProfile guard(profile);
     step();

@@ -379,7 +379,7 @@ void ShapeGruFromState(const std::vector<formats::TorchTensor>& tensors, const s
     throw core::InputError(source, "linear1.weight", "missing or not 2-D: expected (features, hidden)");
   int layers = 0;
   while (find("recurrent.weight_hh_l" + std::to_string(layers))) ++layers;
-  const int hidden = static_cast<int>(hh->shape[1]);
+  const int hidden = static_cast<int>(hh->shape[0] / 3);  // (3·hidden, hidden): gates r, z, n
   const int64_t width = ih->shape[1], per_actor = 3 * skeleton.num_joints();
   if (width % per_actor != 0 || width / per_actor < 1 || width / per_actor > 8)
     throw core::InputError(source, "recurrent.weight_ih_l0",
