@@ -1,6 +1,7 @@
 # dsag classifier train: the CPU-sized default (ctrgcn-lite). Every key is
 # classifier/train.h's TrainOptions; configs/classifier_ctrgcn.yaml holds the
-# paper's schedule for the full network. The test
+# paper's schedule for the full network; `--arch a2m-gru` trains action2motion's
+# evaluator with the same schedule (docs/BENCHMARKS.md). The test
 # ClassifierConfigTest.ShippedConfigsLoad keeps these files loadable.
 arch: ctrgcn-lite
 epochs: 100           # 6 steps per epoch on the 20 x 12 synthetic corpus's 100 training sequences
@@ -17,7 +18,7 @@ lr_decay: 0.1
 val_fraction: 0.1    # of the training split, stratified; picks the best epoch
 channels: []          # per unit; empty: the architecture's
 strides: []           # temporal stride per unit; empty: the architecture's
-window: 0            # 0: the architecture's (ctrgcn-lite 32 frames, ctrgcn 64)
+window: 0            # 0: the architecture's (ctrgcn-lite 32 frames, ctrgcn 64, a2m-gru 60)
 # Milder than CTR-GCN's 0.3 and 0.5 (configs/classifier_ctrgcn.yaml), which
 # underfit small corpora (docs/BENCHMARKS.md).
 rotation: 0.1         # training rotation about each axis, radians (CTR-GCN random_rot)
