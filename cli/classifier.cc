@@ -505,7 +505,9 @@ int RunClassifier(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     sub->add_option("--lengths", c->lengths, "Frame counts (N,) .npy of a joints .npy")
         ->check(CLI::ExistingFile);
-    sub->add_option("--model", c->model, "Classifier NAME.pt (with NAME.json)")->required();
+    sub->add_option("--model,--classifier", c->model,
+                    "Classifier NAME.pt (with NAME.json); --classifier as in `metrics score`")
+        ->required();
     AddCanonicalOptions(sub, &c->canonical);
     sub->add_flag("--json", c->json, "Print one JSON object");
     AddCommonOptions(sub, &common);

@@ -129,7 +129,8 @@ int RunMetrics(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   score_app->add_option("--lengths", score.generated.lengths, "Frame counts (N,) .npy of a joints .npy")
       ->check(CLI::ExistingFile);
-  score_app->add_option("--classifier", score.classifier, "Trained classifier .pt (sidecar .json beside it)")
+  score_app->add_option("--classifier,--model", score.classifier,
+                        "Trained classifier .pt (sidecar .json beside it); --model as in `classifier eval`")
       ->check(CLI::ExistingFile);
   AddCanonicalOptions(score_app, &score.canonical);
   score_app->add_option("--extractor", score.extractor,

@@ -230,8 +230,9 @@ TEST_F(ClassifierCommandsTest, A2mGruTrainsEvaluatesAndItsWeightsImport) {
                                      "a2m-gru", "--topology", "smplh52", "--classes-from", ids123, "--out",
                                      dir_->File("gru_imp.pt")});
   ASSERT_EQ(imp.exit_code, 0) << imp.err;
-  const CommandResult fi = RunDsag({"classifier", "features", "--data", ids123, "--split", "all", "--model",
-                                    dir_->File("gru_imp.pt"), "--out", dir_->File("gru_fi.npy")});
+  // --classifier, `metrics score`'s name, names the model here too.
+  const CommandResult fi = RunDsag({"classifier", "features", "--data", ids123, "--split", "all",
+                                    "--classifier", dir_->File("gru_imp.pt"), "--out", dir_->File("gru_fi.npy")});
   ASSERT_EQ(fi.exit_code, 0) << fi.err;
   EXPECT_EQ(formats::ReadNpy(dir_->File("gru_fi.npy")).ToFloat(), feats.ToFloat());
 }

@@ -268,9 +268,10 @@ TEST_F(ScoreCommandsTest, SavedRealSideScoresLikeTheDatasetItCameFrom) {
   const std::string saved = dir_->File("real.npz");
   ASSERT_EQ(Score(dir_->File("s1"), {"--save-real", saved}).exit_code, 0);
   ASSERT_TRUE(fs::exists(saved));
-  // Without the dataset: the same numbers.
+  // Without the dataset: the same numbers (and --model, `classifier eval`'s
+  // name, names the classifier here too).
   const CommandResult r = RunDsag({"metrics", "score", "--real", saved, "--generated", gen_,
-                                   "--classifier", dir_->File("clf.pt"), "--out", dir_->File("s2"),
+                                   "--model", dir_->File("clf.pt"), "--out", dir_->File("s2"),
                                    "--repeats", "4", "--per-class", "3"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json a = ReadJson(dir_->File("s1/metrics.json"));
