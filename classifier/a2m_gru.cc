@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "classifier/blas_threads.h"
+
 namespace dsag::classifier {
 
 namespace nn = torch::nn;
@@ -146,20 +148,20 @@ torch::Tensor A2mGruImpl::FusedLastState(const torch::Tensor& x, const torch::Te
   const torch::Tensor seq = x.permute({0, 2, 4, 3, 1}).contiguous().to(torch::kFloat32);
   const int in0 = static_cast<int>(seq.numel() / std::max<int64_t>(n * t, 1));
   std::vector<torch::Tensor> w_ih, w_hh, b_ih, b_hh;
+  const auto params = recurrent_->named_parameters(/*recurse=*/false);
   for (int l = 0; l < layers; ++l) {
     const std::string k = std::to_string(l);
-    w_ih.push_back(recurrent_->named_parameters()["weight_ih_l" + k].contiguous());
-    w_hh.push_back(recurrent_->named_parameters()["weight_hh_l" + k].contiguous());
-    b_ih.push_back(recurrent_->named_parameters()["bias_ih_l" + k].contiguous());
-    b_hh.push_back(recurrent_->named_parameters()["bias_hh_l" + k].contiguous());
+    w_ih.push_back(params["weight_ih_l" + k].contiguous());
+    w_hh.push_back(params["weight_hh_l" + k].contiguous());
+    b_ih.push_back(params["bias_ih_l" + k].contiguous());
+    b_hh.push_back(params["bias_hh_l" + k].contiguous());
   }
   const torch::Tensor h_in = h0.to(torch::kFloat32).contiguous();
   torch::Tensor last = torch::empty({n, hidden});
   const float* xs = seq.data_ptr<float>();
   const float* hs = h_in.data_ptr<float>();
   float* out = last.data_ptr<float>();
-  const int blas_threads = openblas_get_num_threads();
-  openblas_set_num_threads(1);
+  const SingleThreadedBlas single_threaded_blas;
   // The sequences are independent: spread them over libtorch's threads.
   at::parallel_for(0, n, 1, [&](int64_t lo, int64_t hi) {
     const int m = static_cast<int>(hi - lo), g = 3 * hidden;
@@ -179,7 +181,6 @@ torch::Tensor A2mGruImpl::FusedLastState(const torch::Tensor& x, const torch::Te
     }
     std::memcpy(out + static_cast<size_t>(lo) * hidden, h.data(), static_cast<size_t>(m) * hidden * sizeof(float));
   });
-  openblas_set_num_threads(blas_threads);
   return last;
 }
 

@@ -15,14 +15,10 @@ std::string ArchSpec::Check() const {
                ": a2m-gru's layers share one hidden width in 1..4096";
     if (features < 1 || features > 4096) return "features must be in 1..4096";
     if (hidden_init != "randn" && hidden_init != "zeros") return "hidden_init must be randn or zeros";
-    if (in_channels != 3) return "in_channels must be 3 (x, y, z)";
-    if (num_person < 1 || num_person > 8) return "num_person must be in 1..8";
-    if (window < 8 || window > 4096) return "window must be in 8..4096";
-    if (!(dropout >= 0.0 && dropout < 1.0)) return "dropout must be in [0, 1)";
-    return "";
+  } else if (channels.size() != strides.size()) {
+    return "channels and strides differ in length";
   }
-  if (channels.size() != strides.size()) return "channels and strides differ in length";
-  for (size_t i = 0; i < channels.size(); ++i) {
+  for (size_t i = 0; i < channels.size() && !IsGru(); ++i) {
     // MultiScale_TemporalConv splits the output into 4 branches; CTRGC's
     // relation channels are in/8 (in = the previous unit's output).
     if (channels[i] <= 0 || channels[i] % 8 != 0)

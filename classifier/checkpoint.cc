@@ -1,5 +1,6 @@
 #include "classifier/checkpoint.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -84,11 +85,12 @@ ClassifierInfo InfoFromJson(const nlohmann::json& j, const std::string& source) 
     info.spec.num_person = field("num_person").get<int>();
     info.spec.window = field("window").get<int>();
     info.spec.dropout = field("dropout").get<double>();
+    const std::vector<std::string> archs = ArchNames();
+    if (std::find(archs.begin(), archs.end(), info.spec.arch) == archs.end())
+      throw core::InputError(source, "arch", "'" + info.spec.arch + "': expected ctrgcn, ctrgcn-lite or a2m-gru");
     if (info.spec.IsGru()) {
       info.spec.features = field("features").get<int>();
       info.spec.hidden_init = field("hidden_init").get<std::string>();
-    } else if (info.spec.arch != "ctrgcn" && info.spec.arch != "ctrgcn-lite") {
-      throw core::InputError(source, "arch", "'" + info.spec.arch + "': expected ctrgcn, ctrgcn-lite or a2m-gru");
     }
     if (const std::string why = info.spec.Check(); !why.empty())
       throw core::InputError(source, "channels", why);

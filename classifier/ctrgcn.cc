@@ -6,6 +6,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "classifier/blas_threads.h"
+
 namespace dsag::classifier {
 namespace nn = torch::nn;
 namespace {
@@ -28,15 +30,13 @@ torch::Tensor BatchedMatmulNT(const torch::Tensor& x, const torch::Tensor& m) {
   const float* xp = x.data_ptr<float>();
   const float* mp = m.data_ptr<float>();
   float* yp = y.data_ptr<float>();
-  const int blas_threads = openblas_get_num_threads();
-  openblas_set_num_threads(1);
+  const SingleThreadedBlas single_threaded_blas;
   at::parallel_for(0, b, 8, [&](int64_t lo, int64_t hi) {
     for (int64_t i = lo; i < hi; ++i)
       cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(t), static_cast<int>(u),
                   static_cast<int>(v), 1.0f, xp + i * t * v, static_cast<int>(v), mp + i * u * v,
                   static_cast<int>(v), 0.0f, yp + i * t * u, static_cast<int>(u));
   });
-  openblas_set_num_threads(blas_threads);
   return y;
 }
 

@@ -135,7 +135,8 @@ void TrainOptions::Bind(formats::ConfigBinder* b) {
 }
 
 std::string TrainOptions::Check() const {
-  if (arch != "ctrgcn" && arch != "ctrgcn-lite" && arch != "a2m-gru")
+  const std::vector<std::string> archs = ArchNames();
+  if (std::find(archs.begin(), archs.end(), arch) == archs.end())
     return "arch must be ctrgcn, ctrgcn-lite or a2m-gru";
   if (epochs < 0 || epochs > 100000) return "epochs must be in 0..100000";
   if (batch_size < 2 || batch_size > 65536) return "batch_size must be in 2..65536 (batch norm needs 2)";

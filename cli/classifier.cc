@@ -367,10 +367,9 @@ const formats::TorchTensor* FindTensor(const std::vector<formats::TorchTensor>& 
 // and actors from the input width (3 · joints · actors).
 void ShapeGruFromState(const std::vector<formats::TorchTensor>& tensors, const std::string& source,
                        const core::Skeleton& skeleton, classifier::ArchSpec* spec) {
-  const auto find = [&](const std::string& name) { return FindTensor(tensors, name); };
-  const formats::TorchTensor* ih = find("recurrent.weight_ih_l0");
-  const formats::TorchTensor* hh = find("recurrent.weight_hh_l0");
-  const formats::TorchTensor* l1 = find("linear1.weight");
+  const formats::TorchTensor* ih = FindTensor(tensors, "recurrent.weight_ih_l0");
+  const formats::TorchTensor* hh = FindTensor(tensors, "recurrent.weight_hh_l0");
+  const formats::TorchTensor* l1 = FindTensor(tensors, "linear1.weight");
   if (ih == nullptr || hh == nullptr || ih->shape.size() != 2 || hh->shape.size() != 2 || hh->shape[0] % 3 != 0)
     throw core::InputError(source, "recurrent.weight_ih_l0",
                            "missing or not 2-D: expected action2motion's MotionDiscriminator "
@@ -378,7 +377,7 @@ void ShapeGruFromState(const std::vector<formats::TorchTensor>& tensors, const s
   if (l1 == nullptr || l1->shape.size() != 2)
     throw core::InputError(source, "linear1.weight", "missing or not 2-D: expected (features, hidden)");
   int layers = 0;
-  while (find("recurrent.weight_hh_l" + std::to_string(layers))) ++layers;
+  while (FindTensor(tensors, "recurrent.weight_hh_l" + std::to_string(layers))) ++layers;
   const int hidden = static_cast<int>(hh->shape[0] / 3);  // (3·hidden, hidden): gates r, z, n
   const int64_t width = ih->shape[1], per_actor = 3 * skeleton.num_joints();
   if (width % per_actor != 0 || width / per_actor < 1 || width / per_actor > 8)
@@ -405,10 +404,9 @@ int Import(const ImportCli& c) {
     if (c.window < 8 || c.window > 4096) throw core::UsageError("--window must be in 8..4096");
     info.spec.window = c.window;
   }
-  const auto find = [&](const std::string& name) { return FindTensor(tensors, name); };
   if (info.spec.IsGru()) ShapeGruFromState(tensors, c.pytorch, info.skeleton, &info.spec);
   const std::string last_layer = info.spec.IsGru() ? "linear2.weight" : "fc.weight";
-  const formats::TorchTensor* fc = find(last_layer);
+  const formats::TorchTensor* fc = FindTensor(tensors, last_layer);
   if (fc == nullptr || fc->shape.size() != 2)
     throw core::InputError(c.pytorch, last_layer,
                            "missing or not 2-D: expected " + c.arch + "'s final layer (classes, features)");

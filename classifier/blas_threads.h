@@ -1,0 +1,22 @@
+// OpenBLAS single-threaded for the lifetime of the guard, for code that runs
+// one sgemm per task spread over libtorch's threads (nested BLAS threads
+// would oversubscribe the cores); the previous count comes back on scope
+// exit, exceptions included.
+#pragma once
+
+#include <cblas.h>
+
+namespace dsag::classifier {
+
+class SingleThreadedBlas {
+ public:
+  SingleThreadedBlas() : previous_(openblas_get_num_threads()) { openblas_set_num_threads(1); }
+  ~SingleThreadedBlas() { openblas_set_num_threads(previous_); }
+  SingleThreadedBlas(const SingleThreadedBlas&) = delete;
+  SingleThreadedBlas& operator=(const SingleThreadedBlas&) = delete;
+
+ private:
+  int previous_;
+};
+
+}  // namespace dsag::classifier
