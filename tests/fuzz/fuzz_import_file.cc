@@ -26,6 +26,16 @@ std::string ScratchFile(const char* suffix) {
   return base + suffix;
 }
 
+// Removes the scratch file (and the UESTC folder) however the input ends.
+struct Scratch {
+  std::string file, folder;
+  ~Scratch() {
+    std::error_code ec;
+    std::filesystem::remove(file, ec);
+    if (!folder.empty()) std::filesystem::remove_all(folder, ec);
+  }
+};
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -36,8 +46,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   options.source = kSources[data[0] % 4];
   options.in = ScratchFile(options.source == "humanact12" ? ".pkl" : ".npz");
   options.up = options.source == "amass" ? "z" : ((data[0] >> 2) % 2 ? "auto" : "y");
-  std::string file = options.in;
+  Scratch scratch{options.in, ""};
+  std::string& file = scratch.file;
   if (options.source == "uestc") {
+    scratch.folder = ScratchFile("-uestc");
     // The folder: the pickle plus two videos' info files.
     options.in = ScratchFile("-uestc");
     std::filesystem::create_directories(options.in + "/info");
@@ -59,7 +71,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
              : options.source == "h36m"       ? prep::MakeH36mSource(options)
                                               : prep::MakeUestcSource(options);
   } catch (const core::InputError&) {
-    std::remove(file.c_str());
     return 0;
   }
   core::Dataset d;
@@ -76,6 +87,5 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (!core::CheckSequence(d.skeleton, d.class_names.size(), s).empty()) std::abort();
     if (item.sequences.empty() && item.rejects.empty()) std::abort();
   }
-  std::remove(file.c_str());
   return 0;
 }
