@@ -46,9 +46,10 @@ ArchSpec CtrGcnSpec() {
 ArchSpec CtrGcnLiteSpec() {
   ArchSpec s;
   s.arch = "ctrgcn-lite";
-  // Four units, the first strided, on 32 frames: the shape that reached the
-  // accuracy target on the synthetic corpus at CPU speed
-  // (docs/CLASSIFIER.md, docs/BENCHMARKS.md).
+  // Four units, the first strided, on 32 frames: the CPU-speed shape
+  // (docs/CLASSIFIER.md). On the 20-class synthetic corpus it reaches 0.853
+  // top-1, short of the 0.95 target; wider units reach more but infer below
+  // 200 sequences/s (docs/BENCHMARKS.md).
   s.channels = {16, 32, 32, 64};
   s.strides = {2, 1, 2, 1};
   s.window = 32;

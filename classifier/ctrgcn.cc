@@ -20,13 +20,15 @@ std::pair<torch::Tensor, torch::Tensor> BnAffine(nn::BatchNorm2dImpl& bn) {
   return {scale, bn.bias - bn.running_mean * scale};
 }
 
-// y[b] = x[b] · m[b]ᵀ for x (B, T, V), m (B, U, V), all contiguous: one
+// y[b] = x[b] · m[b]ᵀ (y[b] += x[b] · m[b]ᵀ when y is given) for x (B, T, V),
+// m (B, U, V) and y (B, T, U), all contiguous: one
 // single-threaded sgemm per matrix, the matrices spread over libtorch's
 // threads. libtorch 1.13 without MKL runs bmm as a serial loop of small
 // multi-threaded gemms, which left most of two cores idle here.
-torch::Tensor BatchedMatmulNT(const torch::Tensor& x, const torch::Tensor& m) {
+torch::Tensor BatchedMatmulNT(const torch::Tensor& x, const torch::Tensor& m, torch::Tensor y = {}) {
   const int64_t b = x.size(0), t = x.size(1), v = x.size(2), u = m.size(1);
-  torch::Tensor y = torch::empty({b, t, u}, x.options());
+  const float beta = y.defined() ? 1.0f : 0.0f;
+  if (!y.defined()) y = torch::empty({b, t, u}, x.options());
   const float* xp = x.data_ptr<float>();
   const float* mp = m.data_ptr<float>();
   float* yp = y.data_ptr<float>();
@@ -35,7 +37,7 @@ torch::Tensor BatchedMatmulNT(const torch::Tensor& x, const torch::Tensor& m) {
     for (int64_t i = lo; i < hi; ++i)
       cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(t), static_cast<int>(u),
                   static_cast<int>(v), 1.0f, xp + i * t * v, static_cast<int>(v), mp + i * u * v,
-                  static_cast<int>(v), 0.0f, yp + i * t * u, static_cast<int>(u));
+                  static_cast<int>(v), beta, yp + i * t * u, static_cast<int>(u));
   });
   return y;
 }
@@ -53,14 +55,21 @@ nn::Conv2d Conv(int in, int out, int kt = 1, int stride = 1, int pad = 0, int di
 // TemporalConv: conv (k, 1) with dilation + bn.
 class TemporalConvImpl : public nn::Module {
  public:
-  TemporalConvImpl(int in, int out, int kernel, int stride, int dilation) {
-    const int pad = (kernel + (kernel - 1) * (dilation - 1) - 1) / 2;
+  TemporalConvImpl(int in, int out, int kernel, int stride, int dilation)
+      : stride(stride), pad((kernel + (kernel - 1) * (dilation - 1) - 1) / 2), dilation(dilation) {
     conv = register_module("conv", Conv(in, out, kernel, stride, pad, dilation));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x) { return bn(conv(x)); }
+  // Eval mode with the batch norm folded into the convolution.
+  torch::Tensor Folded(const torch::Tensor& x) {
+    const auto [scale, shift] = BnAffine(*bn);
+    return torch::conv2d(x, conv->weight * scale.view({-1, 1, 1, 1}), conv->bias * scale + shift,
+                         {stride, 1}, {pad, 0}, {dilation, 1});
+  }
   nn::Conv2d conv{nullptr};
   nn::BatchNorm2d bn{nullptr};
+  int stride, pad, dilation;
 };
 TORCH_MODULE(TemporalConv);
 
@@ -84,15 +93,46 @@ class MultiScaleTemporalConvImpl : public nn::Module {
         nn::BatchNorm2d(bc)));
     branches->push_back(nn::Sequential(Conv(in, bc, 1, stride), nn::BatchNorm2d(bc)));
     for (const auto& b : *branches) seqs.push_back(std::dynamic_pointer_cast<nn::SequentialImpl>(b));
+    stride_ = stride;
   }
   torch::Tensor forward(const torch::Tensor& x) {
+    if (!is_training() && g_fast_eval) return FastEval(x);
     std::vector<torch::Tensor> outs;
     outs.reserve(seqs.size());
     for (auto& s : seqs) outs.push_back(s->forward(x));
     return torch::cat(outs, 1);
   }
+  // The same function in eval mode: the four branches' 1x1 convolutions as
+  // one (their batch norms folded in; the last branch's stride taken as every
+  // stride-th frame of it, which a 1x1 convolution without padding equals),
+  // the temporal convolutions' batch norms folded in.
+  torch::Tensor FastEval(const torch::Tensor& x) {
+    const int64_t nb = static_cast<int64_t>(seqs.size());
+    std::vector<torch::Tensor> weights, biases;
+    for (auto& s : seqs) {
+      auto* conv = (*s)[0]->as<nn::Conv2dImpl>();
+      const auto [scale, shift] = BnAffine(*(*s)[1]->as<nn::BatchNorm2dImpl>());
+      weights.push_back(conv->weight * scale.view({-1, 1, 1, 1}));
+      biases.push_back(conv->bias * scale + shift);
+    }
+    const int64_t bc = weights[0].size(0);
+    const torch::Tensor h = torch::conv2d(x, torch::cat(weights), torch::cat(biases));
+    h.narrow(1, 0, (nb - 1) * bc).relu_();
+    std::vector<torch::Tensor> outs;
+    outs.reserve(seqs.size());
+    for (int64_t i = 0; i + 2 < nb; ++i)
+      outs.push_back((*seqs[i])[3]->as<TemporalConvImpl>()->Folded(h.narrow(1, i * bc, bc)));
+    const torch::Tensor pooled = (*seqs[nb - 2])[3]->as<nn::MaxPool2dImpl>()->forward(h.narrow(1, (nb - 2) * bc, bc));
+    const auto [ps, pt] = BnAffine(*(*seqs[nb - 2])[4]->as<nn::BatchNorm2dImpl>());
+    outs.push_back(torch::addcmul(pt.view({1, bc, 1, 1}), pooled, ps.view({1, bc, 1, 1})));
+    torch::Tensor last = h.narrow(1, (nb - 1) * bc, bc);
+    if (stride_ > 1) last = last.slice(2, 0, h.size(2), stride_);
+    outs.push_back(last);
+    return torch::cat(outs, 1);
+  }
   nn::ModuleList branches{nullptr};
   std::vector<std::shared_ptr<nn::SequentialImpl>> seqs;
+  int64_t stride_ = 1;
 };
 TORCH_MODULE(MultiScaleTemporalConv);
 
@@ -174,11 +214,7 @@ class UnitGcnImpl : public nn::Module {
       const torch::Tensor x3 = torch::conv2d(x, g.conv3->weight * scale.view({out, 1, 1, 1}),
                                              g.conv3->bias * scale)
                                    .view({n * out, t, v});
-      const torch::Tensor z = BatchedMatmulNT(x3, m.view({n * out, v, v}));
-      if (!y.defined())
-        y = z;
-      else
-        y += z;
+      y = BatchedMatmulNT(x3, m.view({n * out, v, v}), y);  // Summed over the subsets in place.
     }
     const int64_t out = y.size(0) / n;
     y = y.view({n, out, t, v});
@@ -205,11 +241,18 @@ TORCH_MODULE(UnitGcn);
 // unit_tcn(kernel_size=1, stride): the unit's residual when shapes change.
 class UnitTcnImpl : public nn::Module {
  public:
-  UnitTcnImpl(int in, int out, int stride) {
+  UnitTcnImpl(int in, int out, int stride) : stride(stride) {
     conv = register_module("conv", Conv(in, out, 1, stride));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x) { return bn(conv(x)); }
+  // Eval mode with the batch norm folded into the convolution.
+  torch::Tensor Folded(const torch::Tensor& x) {
+    const auto [scale, shift] = BnAffine(*bn);
+    return torch::conv2d(x, conv->weight * scale.view({-1, 1, 1, 1}), conv->bias * scale + shift,
+                         {stride, 1});
+  }
+  int stride;
   nn::Conv2d conv{nullptr};
   nn::BatchNorm2d bn{nullptr};
 };
@@ -233,6 +276,11 @@ class TcnGcnUnitImpl : public nn::Module {
   }
   torch::Tensor forward(const torch::Tensor& x) {
     torch::Tensor y = tcn1(gcn1(x));
+    if (!is_training() && g_fast_eval) {  // In place, the residual's batch norm folded.
+      if (kind == Residual::kIdentity) y += x;
+      if (kind == Residual::kTcn) y += res->Folded(x);
+      return y.relu_();
+    }
     if (kind == Residual::kIdentity) y = y + x;
     if (kind == Residual::kTcn) y = y + res(x);
     return torch::relu(y);
