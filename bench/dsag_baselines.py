@@ -24,9 +24,10 @@ joints = f["frames/joints"]
 
 
 def fixed(i):
-    x = joints[off[i]:off[i] + nf[i]][:T]  # (n, P, J, 3)
-    if na[i] == 1:
-        x = np.repeat(x[:, :1], x.shape[1], axis=1)
+    # (n, P, J, 3) as stored: a one-actor sequence keeps its zero second slot,
+    # as real and generated sets do (a copy of actor 1 there changes the
+    # classifier's features).
+    x = joints[off[i]:off[i] + nf[i]][:T]
     if len(x) < T:
         x = np.concatenate([x, np.repeat(x[-1:], T - len(x), 0)])
     return x

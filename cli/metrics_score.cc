@@ -429,7 +429,8 @@ int RunScore(const ScoreCommand& c) {
     const auto t0 = Clock::now();
     classifier_checksum = extractor->checksum;
     if (!saved) {
-      const std::string key = "dsag real features v1\nreal " + real.describe + "\ncontent " +
+      // v2: a NumPy set's all-zero actor slot became an absent actor.
+      const std::string key = "dsag real features v2\nreal " + real.describe + "\ncontent " +
                               real_set->ContentChecksum() + "\njoints " + real.side.raw_checksum +
                               "\nclassifier " + extractor->checksum + "\n";
       const std::string dir = c.no_cache ? "" : c.cache.empty() ? DefaultCacheDir() : c.cache;

@@ -1,5 +1,7 @@
 #include "formats/motion_set.h"
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -343,11 +345,29 @@ int MotionSet::num_label_values() const {
 core::JointsView MotionSet::Joints(int64_t i, std::vector<float>* buffer) const {
   const Impl& m = *impl_;
   if (!m.reader) {
-    const core::JointsView v{m.values.data() + i * m.stride, m.lengths[i], m.actors, m.joints};
-    if (m.canonical.IsIdentity()) return v;
-    buffer->assign(v.data, v.data + static_cast<size_t>(v.frames) * v.actors * v.joints * 3);
-    m.canonical.Apply(buffer->data(), buffer->size() / 3);
-    return {buffer->data(), v.frames, v.actors, v.joints};
+    const float* base = m.values.data() + i * m.stride;
+    const int frames = m.lengths[i];
+    const size_t per_actor = static_cast<size_t>(m.joints) * 3;
+    // A trailing actor slot that is exactly zero in every frame is an absent
+    // actor (a one-actor sequence in a two-actor array), as a dataset's
+    // one-actor sequence has one actor: the classifier then leaves its slot
+    // empty and the MMD fills it with actor 1, as for the real side.
+    int present = m.actors;
+    const auto slot_is_zero = [&](int a) {
+      for (int t = 0; t < frames; ++t) {
+        const float* p = base + (static_cast<size_t>(t) * m.actors + a) * per_actor;
+        if (std::any_of(p, p + per_actor, [](float x) { return x != 0.0f; })) return false;
+      }
+      return true;
+    };
+    while (present > 1 && slot_is_zero(present - 1)) --present;
+    if (present == m.actors && m.canonical.IsIdentity()) return {base, frames, m.actors, m.joints};
+    buffer->resize(static_cast<size_t>(frames) * present * per_actor);
+    for (int t = 0; t < frames; ++t)
+      std::copy_n(base + static_cast<size_t>(t) * m.actors * per_actor, present * per_actor,
+                  buffer->data() + static_cast<size_t>(t) * present * per_actor);
+    if (!m.canonical.IsIdentity()) m.canonical.Apply(buffer->data(), buffer->size() / 3);
+    return {buffer->data(), frames, present, m.joints};
   }
   const core::Sequence s = m.reader->ReadSequence(m.indices[i]);
   const int J = m.joints;

@@ -119,9 +119,13 @@ class MotionSet {
   void SetCanonical(const core::Canonical& canonical);
   const core::Canonical& canonical() const;
 
-  // Sequence i's joints (frames(i), actors(), J, 3). A dataset reads into
-  // `buffer`; NumPy sets point into their arrays (into `buffer` when a
-  // canonical frame other than the identity is set). Thread-safe.
+  // Sequence i's joints (frames(i), its actors, J, 3): a dataset's sequence
+  // has its own actor count; in a NumPy set a trailing actor slot that is
+  // exactly zero in every frame of the sequence is absent (a one-actor
+  // sequence in a two-actor array), otherwise every slot of actors() counts.
+  // A dataset reads into `buffer`; NumPy sets point into their arrays (into
+  // `buffer` when a slot is dropped or a canonical frame other than the
+  // identity is set). Thread-safe.
   core::JointsView Joints(int64_t i, std::vector<float>* buffer) const;
 
   // A checksum of the content: datasets hash the names, labels and frame

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "core/error.h"
 #include "formats/dataset.h"
@@ -170,6 +171,44 @@ TEST(MotionSetTest, ACanonicalFrameAppliesToEveryRead) {
   EXPECT_FLOAT_EQ(v.data[2], -0.001f * p[1]);  // y becomes -z
   EXPECT_EQ(m.Joints(1, &buffer).data[0], v.data[0]);  // the arrays are untouched
   EXPECT_EQ(m.canonical().up, "z");
+}
+
+TEST(MotionSetTest, AnAllZeroActorSlotOfANumPySetIsAnAbsentActor) {
+  testing::TempDir dir;
+  // Three sequences of 4 frames, 2 actor slots, 24 joints: slot 2 zero in
+  // every frame (one actor), both filled, slot 2 zero in one frame only.
+  const size_t per_actor = 24 * 3, frame = 2 * per_actor, seq = 4 * frame;
+  std::vector<float> j(3 * seq, 0.0f);
+  for (size_t s = 0; s < 3; ++s)
+    for (size_t t = 0; t < 4; ++t)
+      for (size_t k = 0; k < per_actor; ++k) {
+        j[s * seq + t * frame + k] = 0.1f * (s + 1) + 0.001f * (t * per_actor + k);
+        if (s == 1 || (s == 2 && t != 2)) j[s * seq + t * frame + per_actor + k] = -1.0f - 0.01f * k;
+      }
+  std::map<std::string, NpyArray> a;
+  a["joints"] = NpyArray::FromFloat({3, 4, 2, 24, 3}, j);
+  a["labels"] = NpyArray::FromInt64({3}, {0, 1, 0});
+  WriteNpz(dir.File("s.npz"), a, false);
+  MotionSpec spec;
+  spec.path = dir.File("s.npz");
+  MotionSet m = MotionSet::Open(spec);
+  EXPECT_EQ(m.actors(), 2);
+  std::vector<float> buffer;
+  const core::JointsView one = m.Joints(0, &buffer);
+  ASSERT_EQ(one.actors, 1);
+  ASSERT_EQ(one.frames, 4);
+  for (size_t t = 0; t < 4; ++t)  // actor 1 of each frame, packed
+    for (size_t k = 0; k < per_actor; ++k) ASSERT_EQ(one.data[t * per_actor + k], j[t * frame + k]);
+  EXPECT_EQ(m.Joints(1, &buffer).actors, 2);
+  EXPECT_EQ(m.Joints(2, &buffer).actors, 2);  // zero in one frame only: present
+  // With a canonical frame the dropped slot stays dropped, the kept one scaled.
+  core::Canonical c;
+  c.scale = 0.01;
+  c.units = "cm";
+  m.SetCanonical(c);
+  const core::JointsView scaled = m.Joints(0, &buffer);
+  ASSERT_EQ(scaled.actors, 1);
+  EXPECT_FLOAT_EQ(scaled.data[per_actor + 5], 0.01f * j[frame + 5]);
 }
 
 TEST(MotionSetTest, DatasetFormKeepsItsTablesAndRefusesArrays) {
