@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "classifier/blas_threads.h"
+#include "core/blas_threads.h"
 
 namespace dsag::classifier {
 
@@ -161,7 +161,7 @@ torch::Tensor A2mGruImpl::FusedLastState(const torch::Tensor& x, const torch::Te
   const float* xs = seq.data_ptr<float>();
   const float* hs = h_in.data_ptr<float>();
   float* out = last.data_ptr<float>();
-  const SingleThreadedBlas single_threaded_blas;
+  const core::SingleThreadedBlas single_threaded_blas;
   // The sequences are independent: spread them over libtorch's threads.
   at::parallel_for(0, n, 1, [&](int64_t lo, int64_t hi) {
     const int m = static_cast<int>(hi - lo), g = 3 * hidden;

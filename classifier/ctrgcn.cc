@@ -6,7 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "classifier/blas_threads.h"
+#include "core/blas_threads.h"
 
 namespace dsag::classifier {
 namespace nn = torch::nn;
@@ -18,6 +18,22 @@ bool g_fast_eval = true;
 std::pair<torch::Tensor, torch::Tensor> BnAffine(nn::BatchNorm2dImpl& bn) {
   const torch::Tensor scale = bn.weight / torch::sqrt(bn.running_var + bn.options.eps());
   return {scale, bn.bias - bn.running_mean * scale};
+}
+
+// Eval-mode conv followed by bn, as one convolution with the batch norm
+// folded into its weights and bias: (weight, bias).
+std::pair<torch::Tensor, torch::Tensor> FoldBn(const nn::Conv2dImpl& conv, nn::BatchNorm2dImpl& bn) {
+  const auto [scale, shift] = BnAffine(bn);
+  return {conv.weight * scale.view({-1, 1, 1, 1}), conv.bias * scale + shift};
+}
+
+// conv then bn in eval mode, as one convolution with the conv's own stride,
+// padding and dilation.
+torch::Tensor FoldedConv(const nn::Conv2dImpl& conv, nn::BatchNorm2dImpl& bn, const torch::Tensor& x) {
+  const auto [weight, bias] = FoldBn(conv, bn);
+  const auto& o = conv.options;
+  return torch::conv2d(x, weight, bias, o.stride(), c10::get<torch::ExpandingArray<2>>(o.padding()),
+                       o.dilation());
 }
 
 // y[b] = x[b] · m[b]ᵀ (y[b] += x[b] · m[b]ᵀ when y is given) for x (B, T, V),
@@ -32,7 +48,7 @@ torch::Tensor BatchedMatmulNT(const torch::Tensor& x, const torch::Tensor& m, to
   const float* xp = x.data_ptr<float>();
   const float* mp = m.data_ptr<float>();
   float* yp = y.data_ptr<float>();
-  const SingleThreadedBlas single_threaded_blas;
+  const core::SingleThreadedBlas single_threaded_blas;
   at::parallel_for(0, b, 8, [&](int64_t lo, int64_t hi) {
     for (int64_t i = lo; i < hi; ++i)
       cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(t), static_cast<int>(u),
@@ -55,21 +71,14 @@ nn::Conv2d Conv(int in, int out, int kt = 1, int stride = 1, int pad = 0, int di
 // TemporalConv: conv (k, 1) with dilation + bn.
 class TemporalConvImpl : public nn::Module {
  public:
-  TemporalConvImpl(int in, int out, int kernel, int stride, int dilation)
-      : stride(stride), pad((kernel + (kernel - 1) * (dilation - 1) - 1) / 2), dilation(dilation) {
+  TemporalConvImpl(int in, int out, int kernel, int stride, int dilation) {
+    const int pad = (kernel + (kernel - 1) * (dilation - 1) - 1) / 2;
     conv = register_module("conv", Conv(in, out, kernel, stride, pad, dilation));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x) { return bn(conv(x)); }
-  // Eval mode with the batch norm folded into the convolution.
-  torch::Tensor Folded(const torch::Tensor& x) {
-    const auto [scale, shift] = BnAffine(*bn);
-    return torch::conv2d(x, conv->weight * scale.view({-1, 1, 1, 1}), conv->bias * scale + shift,
-                         {stride, 1}, {pad, 0}, {dilation, 1});
-  }
   nn::Conv2d conv{nullptr};
   nn::BatchNorm2d bn{nullptr};
-  int stride, pad, dilation;
 };
 TORCH_MODULE(TemporalConv);
 
@@ -93,7 +102,6 @@ class MultiScaleTemporalConvImpl : public nn::Module {
         nn::BatchNorm2d(bc)));
     branches->push_back(nn::Sequential(Conv(in, bc, 1, stride), nn::BatchNorm2d(bc)));
     for (const auto& b : *branches) seqs.push_back(std::dynamic_pointer_cast<nn::SequentialImpl>(b));
-    stride_ = stride;
   }
   torch::Tensor forward(const torch::Tensor& x) {
     if (!is_training() && g_fast_eval) return FastEval(x);
@@ -110,29 +118,30 @@ class MultiScaleTemporalConvImpl : public nn::Module {
     const int64_t nb = static_cast<int64_t>(seqs.size());
     std::vector<torch::Tensor> weights, biases;
     for (auto& s : seqs) {
-      auto* conv = (*s)[0]->as<nn::Conv2dImpl>();
-      const auto [scale, shift] = BnAffine(*(*s)[1]->as<nn::BatchNorm2dImpl>());
-      weights.push_back(conv->weight * scale.view({-1, 1, 1, 1}));
-      biases.push_back(conv->bias * scale + shift);
+      auto [weight, bias] = FoldBn(*(*s)[0]->as<nn::Conv2dImpl>(), *(*s)[1]->as<nn::BatchNorm2dImpl>());
+      weights.push_back(std::move(weight));
+      biases.push_back(std::move(bias));
     }
     const int64_t bc = weights[0].size(0);
     const torch::Tensor h = torch::conv2d(x, torch::cat(weights), torch::cat(biases));
     h.narrow(1, 0, (nb - 1) * bc).relu_();
     std::vector<torch::Tensor> outs;
     outs.reserve(seqs.size());
-    for (int64_t i = 0; i + 2 < nb; ++i)
-      outs.push_back((*seqs[i])[3]->as<TemporalConvImpl>()->Folded(h.narrow(1, i * bc, bc)));
+    for (int64_t i = 0; i + 2 < nb; ++i) {
+      auto* temporal = (*seqs[i])[3]->as<TemporalConvImpl>();
+      outs.push_back(FoldedConv(*temporal->conv, *temporal->bn, h.narrow(1, i * bc, bc)));
+    }
     const torch::Tensor pooled = (*seqs[nb - 2])[3]->as<nn::MaxPool2dImpl>()->forward(h.narrow(1, (nb - 2) * bc, bc));
     const auto [ps, pt] = BnAffine(*(*seqs[nb - 2])[4]->as<nn::BatchNorm2dImpl>());
     outs.push_back(torch::addcmul(pt.view({1, bc, 1, 1}), pooled, ps.view({1, bc, 1, 1})));
     torch::Tensor last = h.narrow(1, (nb - 1) * bc, bc);
-    if (stride_ > 1) last = last.slice(2, 0, h.size(2), stride_);
+    const int64_t stride = (*seqs[nb - 1])[0]->as<nn::Conv2dImpl>()->options.stride()->at(0);
+    if (stride > 1) last = last.slice(2, 0, h.size(2), stride);
     outs.push_back(last);
     return torch::cat(outs, 1);
   }
   nn::ModuleList branches{nullptr};
   std::vector<std::shared_ptr<nn::SequentialImpl>> seqs;
-  int64_t stride_ = 1;
 };
 TORCH_MODULE(MultiScaleTemporalConv);
 
@@ -220,10 +229,7 @@ class UnitGcnImpl : public nn::Module {
     y = y.view({n, out, t, v});
     y += shift.view({1, out, 1, 1});
     if (down) {
-      auto* conv = down[0]->as<nn::Conv2dImpl>();
-      auto* dbn = down[1]->as<nn::BatchNorm2dImpl>();
-      const auto [ds, dt] = BnAffine(*dbn);
-      y += torch::conv2d(x, conv->weight * ds.view({out, 1, 1, 1}), conv->bias * ds + dt);
+      y += FoldedConv(*down[0]->as<nn::Conv2dImpl>(), *down[1]->as<nn::BatchNorm2dImpl>(), x);
     } else {
       y += x;
     }
@@ -241,18 +247,11 @@ TORCH_MODULE(UnitGcn);
 // unit_tcn(kernel_size=1, stride): the unit's residual when shapes change.
 class UnitTcnImpl : public nn::Module {
  public:
-  UnitTcnImpl(int in, int out, int stride) : stride(stride) {
+  UnitTcnImpl(int in, int out, int stride) {
     conv = register_module("conv", Conv(in, out, 1, stride));
     bn = register_module("bn", nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x) { return bn(conv(x)); }
-  // Eval mode with the batch norm folded into the convolution.
-  torch::Tensor Folded(const torch::Tensor& x) {
-    const auto [scale, shift] = BnAffine(*bn);
-    return torch::conv2d(x, conv->weight * scale.view({-1, 1, 1, 1}), conv->bias * scale + shift,
-                         {stride, 1});
-  }
-  int stride;
   nn::Conv2d conv{nullptr};
   nn::BatchNorm2d bn{nullptr};
 };
@@ -278,7 +277,7 @@ class TcnGcnUnitImpl : public nn::Module {
     torch::Tensor y = tcn1(gcn1(x));
     if (!is_training() && g_fast_eval) {  // In place, the residual's batch norm folded.
       if (kind == Residual::kIdentity) y += x;
-      if (kind == Residual::kTcn) y += res->Folded(x);
+      if (kind == Residual::kTcn) y += FoldedConv(*res->conv, *res->bn, x);
       return y.relu_();
     }
     if (kind == Residual::kIdentity) y = y + x;

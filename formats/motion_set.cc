@@ -73,6 +73,9 @@ struct MotionSet::Impl {
   std::vector<std::string> names;
   int64_t stride = 0;         // floats per sequence
   std::vector<int> lengths;
+  // Actors of each sequence: trailing slots that are zero in every frame of
+  // the sequence are absent (a one-actor sequence in a two-actor array).
+  std::vector<int> present;
   int max_frames = 0, actors = 0, joints = 0;
   bool has_skeleton = false;
   core::Skeleton skeleton;
@@ -259,6 +262,19 @@ MotionSet MotionSet::FromArrays(const NpyArray& joints, const NpyArray* labels,
       m.lengths[i] = static_cast<int>(l[i]);
     }
   }
+  const size_t per_actor = static_cast<size_t>(m.joints) * 3;
+  m.present.assign(n, m.actors);
+  for (int64_t i = 0; i < n; ++i) {
+    const float* base = m.values.data() + i * m.stride;
+    const auto slot_is_zero = [&](int a) {
+      for (int t = 0; t < m.lengths[i]; ++t) {
+        const float* p = base + (static_cast<size_t>(t) * m.actors + a) * per_actor;
+        if (std::any_of(p, p + per_actor, [](float x) { return x != 0.0f; })) return false;
+      }
+      return true;
+    };
+    while (m.present[i] > 1 && slot_is_zero(m.present[i] - 1)) --m.present[i];
+  }
   m.names.resize(n);
   for (int64_t i = 0; i < n; ++i) m.names[i] = "#" + std::to_string(i);
   const std::string topology = TopologyForJointCount(m.joints);
@@ -348,19 +364,10 @@ core::JointsView MotionSet::Joints(int64_t i, std::vector<float>* buffer) const 
     const float* base = m.values.data() + i * m.stride;
     const int frames = m.lengths[i];
     const size_t per_actor = static_cast<size_t>(m.joints) * 3;
-    // A trailing actor slot that is exactly zero in every frame is an absent
-    // actor (a one-actor sequence in a two-actor array), as a dataset's
-    // one-actor sequence has one actor: the classifier then leaves its slot
-    // empty and the MMD fills it with actor 1, as for the real side.
-    int present = m.actors;
-    const auto slot_is_zero = [&](int a) {
-      for (int t = 0; t < frames; ++t) {
-        const float* p = base + (static_cast<size_t>(t) * m.actors + a) * per_actor;
-        if (std::any_of(p, p + per_actor, [](float x) { return x != 0.0f; })) return false;
-      }
-      return true;
-    };
-    while (present > 1 && slot_is_zero(present - 1)) --present;
+    // Absent actors left out, as a dataset's one-actor sequence has one
+    // actor: the classifier then leaves its slot empty and the MMD fills it
+    // with actor 1, as for the real side.
+    const int present = m.present[i];
     if (present == m.actors && m.canonical.IsIdentity()) return {base, frames, m.actors, m.joints};
     buffer->resize(static_cast<size_t>(frames) * present * per_actor);
     for (int t = 0; t < frames; ++t)

@@ -11,6 +11,7 @@
 #include <limits>
 #include <map>
 
+#include "core/blas_threads.h"
 #include "core/error.h"
 #include "metrics/exp_sum.h"
 
@@ -235,19 +236,6 @@ void Reduce(MmdVariant variant, const MmdCurves& curves, double* mmd_a, double* 
   if (!curves.s.empty()) *mmd_s = reduce(curves.s);
 }
 
-// OpenBLAS runs single-threaded inside our tasks (oneTBB owns the cores);
-// its previous setting is restored afterwards.
-class SingleThreadedBlas {
- public:
-  SingleThreadedBlas() : previous_(openblas_get_num_threads()) { openblas_set_num_threads(1); }
-  ~SingleThreadedBlas() { openblas_set_num_threads(previous_); }
-  SingleThreadedBlas(const SingleThreadedBlas&) = delete;
-  SingleThreadedBlas& operator=(const SingleThreadedBlas&) = delete;
-
- private:
-  int previous_;
-};
-
 }  // namespace
 
 const char* MmdVariantName(MmdVariant variant) {
@@ -320,7 +308,7 @@ MmdCurves ComputeMmdCurves(const SequenceView& x, const SequenceView& y,
   const size_t a_stride = options.compute_a ? static_cast<size_t>(frames) * kSlots : 0;
   std::vector<double> a_sums(tasks.size() * a_stride, 0.0);
   std::vector<double> s_sums(tasks.size() * kSlots, 0.0);
-  const SingleThreadedBlas blas_threads;
+  const core::SingleThreadedBlas blas_threads;
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, tasks.size(), 1), [&](const tbb::blocked_range<size_t>& range) {
         for (size_t k = range.begin(); k != range.end(); ++k)

@@ -1,12 +1,13 @@
 // OpenBLAS single-threaded for the lifetime of the guard, for code that runs
-// one sgemm per task spread over libtorch's threads (nested BLAS threads
-// would oversubscribe the cores); the previous count comes back on scope
-// exit, exceptions included.
+// one sgemm per task spread over its own threads (libtorch's or oneTBB's:
+// nested BLAS threads would oversubscribe the cores); the previous count
+// comes back on scope exit, exceptions included. Header only: for targets
+// that link OpenBLAS (metrics/, classifier/).
 #pragma once
 
 #include <cblas.h>
 
-namespace dsag::classifier {
+namespace dsag::core {
 
 class SingleThreadedBlas {
  public:
@@ -19,4 +20,4 @@ class SingleThreadedBlas {
   int previous_;
 };
 
-}  // namespace dsag::classifier
+}  // namespace dsag::core
