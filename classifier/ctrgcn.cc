@@ -4,6 +4,7 @@
 #include <cblas.h>
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "core/blas_threads.h"
@@ -36,26 +37,43 @@ torch::Tensor FoldedConv(const nn::Conv2dImpl& conv, nn::BatchNorm2dImpl& bn, co
                        o.dilation());
 }
 
-// y[b] = x[b] · m[b]ᵀ (y[b] += x[b] · m[b]ᵀ when y is given) for x (B, T, V),
-// m (B, U, V) and y (B, T, U), all contiguous: one
-// single-threaded sgemm per matrix, the matrices spread over libtorch's
-// threads. libtorch 1.13 without MKL runs bmm as a serial loop of small
-// multi-threaded gemms, which left most of two cores idle here.
-torch::Tensor BatchedMatmulNT(const torch::Tensor& x, const torch::Tensor& m, torch::Tensor y = {}) {
-  const int64_t b = x.size(0), t = x.size(1), v = x.size(2), u = m.size(1);
+// CTR-GC's product without its (N, O, V, V) relation tensor in memory:
+// y[n·O + o] (+)= x[n·O + o] · M[n, o]ᵀ, x (N·O, T, V), y (N·O, T, V), with
+// M[n, o] = Σ_k w[o, k] · r[n, k] (w (O, K), r (N, K, V·V)). The caller
+// puts conv4's bias and the graph into the sum as extra rows of r (ones, A)
+// and columns of w (b, 1). For each n and block of channels, the block's
+// matrices are formed by one sgemm into a buffer that stays in cache, then
+// each is applied by one sgemm: the same sums as conv4, "+ A" and the
+// batched product, without writing and re-reading N·O·V·V values.
+void RelationMatmulNT(const torch::Tensor& x, const torch::Tensor& r, const torch::Tensor& w,
+                      torch::Tensor& y) {
+  const int64_t no = x.size(0), t = x.size(1), v = x.size(2), outs = w.size(0), kk = w.size(1);
+  const int64_t vv = v * v, n = no / outs;
+  constexpr int64_t kBlock = 8;
+  const int64_t blocks = (outs + kBlock - 1) / kBlock;
   const float beta = y.defined() ? 1.0f : 0.0f;
-  if (!y.defined()) y = torch::empty({b, t, u}, x.options());
+  if (!y.defined()) y = torch::empty({no, t, v}, x.options());
+  const torch::Tensor wc = w.contiguous(), rc = r.contiguous();
   const float* xp = x.data_ptr<float>();
-  const float* mp = m.data_ptr<float>();
+  const float* rp = rc.data_ptr<float>();
+  const float* wp = wc.data_ptr<float>();
   float* yp = y.data_ptr<float>();
   const core::SingleThreadedBlas single_threaded_blas;
-  at::parallel_for(0, b, 8, [&](int64_t lo, int64_t hi) {
-    for (int64_t i = lo; i < hi; ++i)
-      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(t), static_cast<int>(u),
-                  static_cast<int>(v), 1.0f, xp + i * t * v, static_cast<int>(v), mp + i * u * v,
-                  static_cast<int>(v), beta, yp + i * t * u, static_cast<int>(u));
+  at::parallel_for(0, n * blocks, 1, [&](int64_t lo, int64_t hi) {
+    std::vector<float> m(static_cast<size_t>(kBlock * vv));
+    for (int64_t job = lo; job < hi; ++job) {
+      const int64_t b = job / blocks, o0 = (job % blocks) * kBlock, ob = std::min(kBlock, outs - o0);
+      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(ob), static_cast<int>(vv),
+                  static_cast<int>(kk), 1.0f, wp + o0 * kk, static_cast<int>(kk), rp + b * kk * vv,
+                  static_cast<int>(vv), 0.0f, m.data(), static_cast<int>(vv));
+      for (int64_t j = 0; j < ob; ++j) {
+        const int64_t i = b * outs + o0 + j;
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(t), static_cast<int>(v),
+                    static_cast<int>(v), 1.0f, xp + i * t * v, static_cast<int>(v), m.data() + j * vv,
+                    static_cast<int>(v), beta, yp + i * t * v, static_cast<int>(v));
+      }
+    }
   });
-  return y;
 }
 
 // A 1x1 convolution's weight as a (out, in) matrix.
@@ -201,9 +219,10 @@ class UnitGcnImpl : public nn::Module {
   }
   // The same function in eval mode, reordered for speed: the time mean
   // before conv1/conv2, alpha and conv4's bias folded into conv4's weights,
-  // unit_gcn's batch norm folded into conv3, the V x V products as one
-  // single-threaded sgemm per matrix (BatchedMatmulNT), the residual's batch
-  // norm folded into its convolution.
+  // unit_gcn's batch norm folded into conv3, conv4 and the V x V products
+  // fused so that the (N, O, V, V) relation tensor is never stored
+  // (RelationMatmulNT), the residual's batch norm folded into its
+  // convolution.
   torch::Tensor FastEval(const torch::Tensor& x) {
     const int64_t n = x.size(0), cin = x.size(1), t = x.size(2), v = x.size(3);
     const auto [scale, shift] = BnAffine(*bn);
@@ -216,14 +235,17 @@ class UnitGcnImpl : public nn::Module {
       const torch::Tensor x1 = torch::matmul(Matrix(g.conv1), xm) + g.conv1->bias.view({1, rel, 1});
       const torch::Tensor x2 = torch::matmul(Matrix(g.conv2), xm) + g.conv2->bias.view({1, rel, 1});
       const torch::Tensor r = torch::tanh(x1.unsqueeze(-1) - x2.unsqueeze(-2));  // (N, R, V, V)
-      // M = alpha · (W4 r + b4) + A, (N, O, V, V).
-      torch::Tensor m = torch::conv2d(r, alpha * g.conv4->weight, alpha * g.conv4->bias);
-      m += PA[i];
       // x3 with the batch norm's scale folded in: (N·O, T, V).
       const torch::Tensor x3 = torch::conv2d(x, g.conv3->weight * scale.view({out, 1, 1, 1}),
                                              g.conv3->bias * scale)
                                    .view({n * out, t, v});
-      y = BatchedMatmulNT(x3, m.view({n * out, v, v}), y);  // Summed over the subsets in place.
+      // y += x3 · Mᵀ with M = alpha · (W4 r + b4) + A, summed over the subsets
+      // in place: r gains a row of ones and one of A, W4 the columns b4 and 1.
+      const torch::Tensor rows = torch::cat(
+          {r.view({n, rel, v * v}), torch::ones({n, 1, v * v}, r.options()), PA[i].reshape({1, 1, v * v}).expand({n, 1, v * v})}, 1);
+      const torch::Tensor w = torch::cat(
+          {(alpha * g.conv4->weight).view({out, rel}), (alpha * g.conv4->bias).view({out, 1}), torch::ones({out, 1}, r.options())}, 1);
+      RelationMatmulNT(x3, rows, w, y);
     }
     const int64_t out = y.size(0) / n;
     y = y.view({n, out, t, v});
@@ -318,6 +340,11 @@ CtrGcnImpl::CtrGcnImpl(const ArchSpec& spec, int num_class, int num_point,
 Output CtrGcnImpl::Forward(const torch::Tensor& input) {
   const int64_t n = input.size(0), c = input.size(1), t = input.size(2), v = input.size(3),
                 m = input.size(4);
+  // The eval path's parallelism is libtorch's own (over sequences and
+  // matrices); OpenBLAS threads woken for its few small matmuls would only
+  // spin against them on the same cores.
+  std::optional<core::SingleThreadedBlas> single_threaded_blas;
+  if (!is_training() && g_fast_eval) single_threaded_blas.emplace();
   torch::Tensor x = input.permute({0, 4, 3, 1, 2}).contiguous().view({n, m * v * c, t});
   x = data_bn_(x);
   x = x.view({n, m, v, c, t}).permute({0, 1, 3, 4, 2}).contiguous().view({n * m, c, t, v});
