@@ -28,7 +28,7 @@ target_link_libraries(refine_bench PRIVATE dsag_refine dsag_prep dsag_synth benc
 # bench/classifier_vs_pytorch.sh runs it beside PyTorch eager.
 if(DSAG_WITH_TORCH)
   add_executable(classifier_bench classifier_bench.cc)
-  target_link_libraries(classifier_bench PRIVATE dsag_compile_options dsag_classifier)
+  target_link_libraries(classifier_bench PRIVATE dsag_compile_options dsag_classifier dsag_model)
 endif()
 
 # `metrics score` at the paper's scale, part by part (metrics/score.h);

@@ -18,6 +18,7 @@
 #include "classifier/ctrgcn.h"
 #include "classifier/graph.h"
 #include "core/skeleton.h"
+#include "model/torch_runtime.h"
 
 int main(int argc, char** argv) {
   std::string arch = "ctrgcn-lite", topology = "smplh52";
@@ -45,7 +46,7 @@ int main(int argc, char** argv) {
   }
   mallopt(M_MMAP_THRESHOLD, 1 << 30);  // as dsag-torch does (cli/main.cc)
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  at::set_num_threads(threads);
+  dsag::model::SetTorchThreads(threads);  // as dsag-torch sets them (OpenBLAS single-threaded)
   torch::manual_seed(0);
   const dsag::core::Skeleton s = dsag::core::SkeletonFromId(topology);
   dsag::classifier::ArchSpec spec = dsag::classifier::SpecFromName(arch);

@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # Classifier throughput, dsag (libtorch) beside PyTorch eager (Debian's
 # python3-torch) on the same network, threads and batch; one JSON line each.
-# PyTorch runs twice: as users run it, and with glibc tuned the way dsag-torch
-# tunes itself (large blocks kept in the heap), so the comparison is of the
-# networks' code and not of the allocator.
+# PyTorch runs twice: as users run it, and tuned the way dsag-torch tunes
+# itself (glibc keeps large blocks in the heap; OpenBLAS single-threaded, the
+# parallel work left to libtorch's threads), so the comparison is of the
+# networks' code and not of the allocator or the BLAS thread pool.
 #
 #   bash bench/classifier_vs_pytorch.sh [build] [seconds]
 set -euo pipefail
 build=${1:-build}
 seconds=${2:-10}
 here=$(dirname "$0")
-tuned="MALLOC_MMAP_THRESHOLD_=1073741824 MALLOC_TRIM_THRESHOLD_=1073741824"
+tuned="MALLOC_MMAP_THRESHOLD_=1073741824 MALLOC_TRIM_THRESHOLD_=1073741824 OPENBLAS_NUM_THREADS=1"
 run() {  # arch topology batch mode
   local extra=()
   [ "$4" = train ] && extra=(--train)

@@ -16,6 +16,7 @@
 #include "core/skeleton.h"
 #include "formats/config.h"
 #include "model/builtin_configs.h"
+#include "model/torch_runtime.h"
 #include "model/dsag_data.h"
 #include "model/dsag_net.h"
 
@@ -34,7 +35,7 @@ int main(int argc, char** argv) {
   }
   mallopt(M_MMAP_THRESHOLD, 1 << 30);  // as dsag-torch does (cli/main.cc)
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  at::set_num_threads(threads);
+  dsag::model::SetTorchThreads(threads);  // as dsag-torch sets them (OpenBLAS single-threaded)
   torch::manual_seed(0);
   using namespace dsag;
   model::DsagConfig c;

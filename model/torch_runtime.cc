@@ -7,6 +7,12 @@
 #include <torch/version.h>
 #endif
 
+#ifdef DSAG_WITH_TORCH
+// OpenBLAS's own call (libtorch's BLAS on Debian); declared here so that this
+// file needs no cblas.h.
+extern "C" void openblas_set_num_threads(int num_threads);
+#endif
+
 namespace dsag::model {
 
 #ifdef DSAG_WITH_TORCH
@@ -20,6 +26,7 @@ std::string TorchDevices() {
 
 void SetTorchThreads(int threads) {
   if (threads > 0) at::set_num_threads(threads);
+  openblas_set_num_threads(1);
 }
 
 int TorchThreads() { return at::get_num_threads(); }

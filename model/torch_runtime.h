@@ -13,7 +13,10 @@ std::string TorchVersion();
 // "cuda (N devices)" or "cpu".
 std::string TorchDevices();
 
-// Sets libtorch's intra-op threads (it starts at 1 on Debian's build).
+// Sets libtorch's intra-op threads (it starts at 1 on Debian's build) and
+// holds OpenBLAS single-threaded: libtorch's own threads do the parallel
+// work, and OpenBLAS's pool, woken by each linear layer's sgemm, spun against
+// them on the same cores (docs/BENCHMARKS.md: training 2-4x slower).
 void SetTorchThreads(int threads);
 int TorchThreads();
 
