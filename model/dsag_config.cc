@@ -50,6 +50,8 @@ void DsagConfig::Bind(formats::ConfigBinder* b) {
   b->Bind("lr_step", &lr_step, "StepLR step size, epochs");
   b->Bind("lr_gamma", &lr_gamma, "StepLR factor");
   b->Bind("lr_step_until", &lr_step_until, "epoch after which the learning rate stays");
+  b->Bind("noise_warmup", &noise_warmup,
+          "epochs over which the posterior sample's noise grows linearly from 0 to 1 (0: none, the release)");
   b->Bind("seed", &seed, "seed of initialisation, order and sampling");
 }
 
@@ -85,6 +87,7 @@ std::string DsagConfig::Check() const {
   if (lr_step < 1) return "lr_step must be >= 1";
   if (!(lr_gamma > 0 && lr_gamma <= 1)) return "lr_gamma must be in (0, 1]";
   if (lr_step_until < 0) return "lr_step_until must be >= 0";
+  if (noise_warmup < 0 || noise_warmup > 100000) return "noise_warmup must be in 0..100000";
   if (seed < 0) return "seed must be >= 0";
   return "";
 }
@@ -93,6 +96,11 @@ double LearningRateAt(const DsagConfig& c, int epoch0) {
   // The release calls scheduler.step() after each epoch below lr_step_until.
   const int steps = std::min(epoch0, c.lr_step_until);
   return c.learning_rate * std::pow(c.lr_gamma, steps / c.lr_step);
+}
+
+double PosteriorNoiseScale(const DsagConfig& c, int epoch0) {
+  if (epoch0 >= c.noise_warmup) return 1.0;
+  return static_cast<double>(std::max(epoch0, 0)) / c.noise_warmup;
 }
 
 DsagShape ShapeFor(const DsagConfig& c, int body_joints, int hand_joints, int classes) {

@@ -63,6 +63,7 @@ struct DsagConfig {
   int lr_step = 20;          // StepLR step_size
   double lr_gamma = 0.5;     // StepLR gamma
   int lr_step_until = 170;   // the release steps the scheduler only before this epoch
+  int noise_warmup = 0;      // epochs over which the posterior noise grows linearly to 1 (0: none)
   int seed = 0;
 
   void Bind(formats::ConfigBinder* binder);
@@ -72,6 +73,11 @@ struct DsagConfig {
 
 // The learning rate of epoch `epoch0` (0-based): StepLR as the release runs it.
 double LearningRateAt(const DsagConfig& config, int epoch0);
+
+// The factor on the posterior sample's noise in epoch `epoch0` (0-based):
+// epoch0 / noise_warmup during the warm-up (0 in the first epoch: an
+// autoencoder's step), then 1.
+double PosteriorNoiseScale(const DsagConfig& config, int epoch0);
 
 // The network's dimensions for a config and a skeleton split into streams.
 struct DsagShape {

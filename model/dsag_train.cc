@@ -379,7 +379,9 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       const int64_t lo = k * B, hi = std::min<int64_t>(static_cast<int64_t>(order.size()), lo + B);
       if (hi - lo < 2) break;  // batch norm needs two samples
       const std::vector<int64_t> items(order.begin() + lo, order.begin() + hi);
-      const TrainingBatch batch = MakeTrainingBatch(data, items, C, r.skeleton.parents);
+      TrainingBatch batch = MakeTrainingBatch(data, items, C, r.skeleton.parents);
+      if (const double s = PosteriorNoiseScale(c, epoch); s < 1.0)
+        batch.in.noise = torch::randn({static_cast<int64_t>(items.size()), c.latent}) * s;
       optimizer.zero_grad();
       const DsagOutput out = net->Forward(batch.in);
       const DsagLoss loss = ComputeLoss(c, batch.in, out, batch.target, r.skeleton.parents,

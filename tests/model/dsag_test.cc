@@ -23,8 +23,11 @@
 #include "model/dsag_data.h"
 #include "model/dsag_net.h"
 #include "model/dsag_train.h"
+#include "model/torch_runtime.h"
 #include "tests/cli/tiny_dataset.h"
 #include "tests/support/test_files.h"
+
+extern "C" int openblas_get_num_threads();
 
 namespace dsag::model {
 namespace {
@@ -478,6 +481,54 @@ TEST(DsagTrain, ResumeEqualsAnUninterruptedRun) {
   EXPECT_DOUBLE_EQ(full.log.back().loss, resumed.log.back().loss);
   EXPECT_TRUE(fs::exists(dir.File("a/train.csv")));
   EXPECT_TRUE(fs::exists(dir.File("a/last.optim.pt")));
+}
+
+TEST(DsagTrain, NoiseWarmupGrowsThePosteriorNoiseByEpochAndResumes) {
+  DsagConfig c = Builtin("tiny");
+  c.noise_warmup = 4;
+  EXPECT_EQ(PosteriorNoiseScale(c, 0), 0.0);  // the first epoch: an autoencoder's steps
+  EXPECT_EQ(PosteriorNoiseScale(c, 2), 0.5);
+  EXPECT_EQ(PosteriorNoiseScale(c, 4), 1.0);
+  EXPECT_EQ(PosteriorNoiseScale(c, 40), 1.0);
+  c.noise_warmup = 0;
+  EXPECT_EQ(PosteriorNoiseScale(c, 0), 1.0);  // off: the release's sampling from the start
+  c.noise_warmup = -1;
+  EXPECT_NE(c.Check().find("noise_warmup"), std::string::npos);
+
+  testing::TempDir dir;
+  for (const char* sub : {"plain", "a", "b"}) fs::create_directories(dir.File(sub));
+  const auto warm = [&](const std::string& out, int epochs) {
+    TrainRequest r = Request(out, epochs);
+    r.config.noise_warmup = 3;
+    return r;
+  };
+  TrainRequest no_warmup = Request(dir.File("plain"), 2);
+  no_warmup.config.noise_warmup = 0;
+  const TrainResult plain = TrainGenerator(no_warmup);
+  const TrainResult full = TrainGenerator(warm(dir.File("a"), 2));
+  // The same initialisation and order; only the posterior noise differs.
+  ASSERT_EQ(plain.log.size(), 2u);
+  EXPECT_DOUBLE_EQ(plain.log[0].lr, full.log[0].lr);
+  EXPECT_NE(plain.log[0].loss, full.log[0].loss);
+  TrainGenerator(warm(dir.File("b"), 1));
+  TrainRequest more = warm(dir.File("b"), 2);
+  more.resume = true;
+  const TrainResult resumed = TrainGenerator(more);
+  const auto a = formats::ReadTorchStateDict(dir.File("a/last.pt"));
+  const auto b = formats::ReadTorchStateDict(dir.File("b/last.pt"));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].bytes, b[k].bytes) << a[k].name;
+  EXPECT_DOUBLE_EQ(full.log.back().loss, resumed.log.back().loss);
+}
+
+TEST(TorchRuntime, ThreadsGoToLibtorchAndOpenBlasStaysSingleThreaded) {
+  // Every torch command sets its threads here: libtorch gets them, OpenBLAS
+  // keeps one (its pool spun against libtorch's threads: training 2-4x slower).
+  const int before = TorchThreads();
+  SetTorchThreads(2);
+  EXPECT_EQ(TorchThreads(), 2);
+  EXPECT_EQ(openblas_get_num_threads(), 1);
+  SetTorchThreads(before);
 }
 
 TEST(DsagGenerate, SameSeedSameSamplesAndLengthsFromTheCurve) {
