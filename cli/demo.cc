@@ -227,7 +227,7 @@ int RunDemo(int argc, char** argv) {
   synth.corpus.classes = 8;
   synth.corpus.per_class = 6;
   bool force = false, quick = false;
-  int classifier_epochs = 40, generator_epochs = 300;
+  int classifier_epochs = 40, generator_epochs = 600;
   AddCommonOptions(&app, &common);
   app.add_flag("--quick", quick, "Only the data path (synth, prep, compare, MMD floor, pictures): seconds");
   app.add_option("--classifier-epochs", classifier_epochs, "Epochs of the classifier")

@@ -32,9 +32,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 
-
-std::string Hex(uint64_t h) { return fmt::format("{:016x}", h); }
-
 nlohmann::json ReadJsonFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw core::InputError(path, "", "cannot be opened for reading");
@@ -45,6 +42,9 @@ nlohmann::json ReadJsonFile(const std::string& path) {
   }
 }
 
+#ifdef DSAG_WITH_TORCH
+std::string Hex(uint64_t h) { return fmt::format("{:016x}", h); }
+
 // The user's cache folder: $XDG_CACHE_HOME/dsag, else ~/.cache/dsag; "" when neither is set.
 std::string DefaultCacheDir() {
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) return std::string(x) + "/dsag";
@@ -52,7 +52,6 @@ std::string DefaultCacheDir() {
   return "";
 }
 
-#ifdef DSAG_WITH_TORCH
 // The built-in classifier (--classifier) or a TorchScript module
 // (--extractor): `info` holds the classes, skeleton and transform either way.
 struct Extractor {

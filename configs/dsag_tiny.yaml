@@ -1,4 +1,4 @@
-# dsag train: a CPU-sized DSAG for tests and `dsag demo` (300 epochs): 32 steps, a small
+# dsag train: a CPU-sized DSAG for tests and `dsag demo`: 32 steps, a small
 # latent code (32 steps x stride 4 = 128 frames, 4 s at 30 fps); the rest as the
 # paper (configs/dsag_ntu_xpose.yaml).
 frames: 32
@@ -6,7 +6,7 @@ stride: 4
 actors: 2
 latent: 64
 components: 0         # one per class
-epochs: 30
+epochs: 600           # the demo's budget; training leaves its static-pose plateau after epoch ~50-250, or later (docs/BENCHMARKS.md)
 batch_size: 16
 learning_rate: 0.015   # the paper's; at 0.003 the demo's samples stayed near-static (docs/BENCHMARKS.md)
 weight_decay: 0.0
