@@ -16,9 +16,9 @@
 #include "core/skeleton.h"
 #include "formats/config.h"
 #include "model/builtin_configs.h"
-#include "model/torch_runtime.h"
 #include "model/dsag_data.h"
 #include "model/dsag_net.h"
+#include "model/torch_runtime.h"
 
 int main(int argc, char** argv) {
   std::string config_name = "ntu_xpose";

@@ -4,7 +4,6 @@
 #include <cblas.h>
 
 #include <cmath>
-#include <optional>
 #include <stdexcept>
 
 #include "core/blas_threads.h"
@@ -229,6 +228,10 @@ class UnitGcnImpl : public nn::Module {
     const torch::Tensor xm = x.mean(2);                        // (N, Cin, V)
     const torch::Tensor xf = x.reshape({n, cin, t * v});       // (N, Cin, T·V)
     torch::Tensor y;
+    // The extra row of r and column of W4 that carry conv4's bias and the
+    // graph into RelationMatmulNT's sum (the same for every subset).
+    const torch::Tensor ones_row = torch::ones({n, 1, v * v}, x.options());
+    const torch::Tensor ones_col = torch::ones({ctrgcs.front()->conv3->weight.size(0), 1}, x.options());
     for (size_t i = 0; i < ctrgcs.size(); ++i) {
       CtrgcImpl& g = *ctrgcs[i];
       const int64_t out = g.conv3->weight.size(0), rel = g.conv1->weight.size(0);
@@ -241,10 +244,10 @@ class UnitGcnImpl : public nn::Module {
                                    .view({n * out, t, v});
       // y += x3 · Mᵀ with M = alpha · (W4 r + b4) + A, summed over the subsets
       // in place: r gains a row of ones and one of A, W4 the columns b4 and 1.
-      const torch::Tensor rows = torch::cat(
-          {r.view({n, rel, v * v}), torch::ones({n, 1, v * v}, r.options()), PA[i].reshape({1, 1, v * v}).expand({n, 1, v * v})}, 1);
-      const torch::Tensor w = torch::cat(
-          {(alpha * g.conv4->weight).view({out, rel}), (alpha * g.conv4->bias).view({out, 1}), torch::ones({out, 1}, r.options())}, 1);
+      const torch::Tensor rows =
+          torch::cat({r.view({n, rel, v * v}), ones_row, PA[i].reshape({1, 1, v * v}).expand({n, 1, v * v})}, 1);
+      const torch::Tensor w =
+          torch::cat({(alpha * g.conv4->weight).view({out, rel}), (alpha * g.conv4->bias).view({out, 1}), ones_col}, 1);
       RelationMatmulNT(x3, rows, w, y);
     }
     const int64_t out = y.size(0) / n;
@@ -340,11 +343,6 @@ CtrGcnImpl::CtrGcnImpl(const ArchSpec& spec, int num_class, int num_point,
 Output CtrGcnImpl::Forward(const torch::Tensor& input) {
   const int64_t n = input.size(0), c = input.size(1), t = input.size(2), v = input.size(3),
                 m = input.size(4);
-  // The eval path's parallelism is libtorch's own (over sequences and
-  // matrices); OpenBLAS threads woken for its few small matmuls would only
-  // spin against them on the same cores.
-  std::optional<core::SingleThreadedBlas> single_threaded_blas;
-  if (!is_training() && g_fast_eval) single_threaded_blas.emplace();
   torch::Tensor x = input.permute({0, 4, 3, 1, 2}).contiguous().view({n, m * v * c, t});
   x = data_bn_(x);
   x = x.view({n, m, v, c, t}).permute({0, 1, 3, 4, 2}).contiguous().view({n * m, c, t, v});
