@@ -6,11 +6,15 @@
 # mean, the training time, and the per-class accuracy of the classes that
 # differ only in the fingers.
 #
-#   bash bench/classifier_accuracy.sh [build/cli] [arch] [work dir]
+#   bash bench/classifier_accuracy.sh [build/cli] [arch] [work dir] [train options ...]
+#
+# Options after the work dir go to every `classifier train`, e.g.
+#   --set "channels=[32,32,64,64]" --threads 1
 set -euo pipefail
 bin=${1:-build/cli}
 arch=${2:-ctrgcn-lite}
 work=${3:-$(mktemp -d)}
+shift $(( $# < 3 ? $# : 3 ))
 dsag="$bin/dsag"
 mkdir -p "$work"
 if [ ! -f "$work/dataset.h5" ]; then
@@ -22,7 +26,7 @@ fi
 for seed in 0 1 2; do
   start=$(date +%s)
   "$dsag" classifier train --data "$work/dataset.h5" --split xsub --arch "$arch" --seed "$seed" \
-    --out "$work/clf_$seed.pt" --json -q > "$work/train_$seed.json"
+    --out "$work/clf_$seed.pt" --json -q "$@" > "$work/train_$seed.json"
   end=$(date +%s)
   "$dsag" classifier eval --data "$work/dataset.h5" --split xsub:test --model "$work/clf_$seed.pt" \
     --json > "$work/eval_$seed.json"
