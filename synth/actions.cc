@@ -84,10 +84,21 @@ constexpr double kClosedFinger[3] = {-80 * kDeg, -95 * kDeg, -60 * kDeg};
 constexpr double kRelaxedThumb[3] = {10 * kDeg, 5 * kDeg, 5 * kDeg};
 constexpr double kClosedThumb[3] = {45 * kDeg, 35 * kDeg, 30 * kDeg};
 
+// The pinch's thumb: about an axis along the hand (opposition), these angles
+// beyond the relaxed ones at the pinch bring its distal joint to within 1.5 cm
+// of the index finger's at closure kPinchIndex (on SMPL-H's rest hand; the
+// tips, which the skeleton has not, then touch).
+constexpr double kPinchThumb[3] = {68 * kDeg, 58 * kDeg, 49 * kDeg};
+constexpr double kPinchIndex = 0.7;
+
+enum class HandKind { kFlex, kSpread, kPinch };
+
 // Left-hand flexion axes of a class: +z for the fingers (tilted about the
 // finger, a little differently per finger), and for the thumb an axis across
-// its rest direction so that positive angles bring it over the palm.
-Hand MakeHand(double tilt, bool spread) {
+// its rest direction so that positive angles bring it over the palm (a pinch:
+// along the hand, so that it meets the index finger).
+Hand MakeHand(double tilt, HandKind kind) {
+  const bool spread = kind == HandKind::kSpread;
   Hand h;
   const double per_finger[4] = {0.05, 0.0, -0.06, -0.03};
   for (int f = 0; f < 4; ++f) {
@@ -96,7 +107,8 @@ Hand MakeHand(double tilt, bool spread) {
     // Spreading moves the knuckle joint in the palm plane instead.
     if (spread) h.axes[3 * f] = Rot(kX, tilt + per_finger[f]) * kY;
   }
-  const Vector3d thumb = Rot(kY, 0.5 * tilt) * Vector3d(0.64, 0.0, -0.77);
+  const Vector3d thumb = Rot(kY, 0.5 * tilt) * (kind == HandKind::kPinch ? Vector3d(0.9926, -0.1096, 0.0520)
+                                                                          : Vector3d(0.64, 0.0, -0.77));
   for (int k = 0; k < 3; ++k) h.axes[12 + k] = thumb.normalized();
   return h;
 }
@@ -314,8 +326,11 @@ std::array<double, 5> FingerPattern(SynthMotion motion, double theta, double e, 
       return c;
     }
     case SynthMotion::kPinch:
-      // An "OK" hand: thumb and index meet, the other fingers stay straight.
-      return {e * 0.55 * amp * p, -e, -e, -e, e * 0.6 * amp * p};
+      // An "OK" hand: the index finger curls to kPinchIndex, the others stay
+      // straight; the thumb's angles are set apart (PinchAngles). A pinch
+      // closes as far as the fingers meet whatever the performance's
+      // amplitude.
+      return {e * kPinchIndex * std::min(1.0, amp) * p, -e, -e, -e, 0.0};
     default:
       return {0, 0, 0, 0, 0};
   }
@@ -333,7 +348,9 @@ Script SinglePerson(const SynthClass& k, const SynthPerformance& perf, const Clo
   Script s;
   s.body = MakeBody(perf.heights_m[0]);
   s.yaw = perf.stage_yaw_rad;
-  s.hand = MakeHand(k.axis_tilt_rad, k.motion == SynthMotion::kSpread);
+  s.hand = MakeHand(k.axis_tilt_rad, k.motion == SynthMotion::kSpread  ? HandKind::kSpread
+                                     : k.motion == SynthMotion::kPinch ? HandKind::kPinch
+                                                                       : HandKind::kFlex);
   const double A = k.amplitude_deg * kDeg * perf.amplitude;
   const double B = k.secondary_deg * kDeg * perf.amplitude;
   const double w = 2 * M_PI * k.frequency_hz;
@@ -475,6 +492,11 @@ Script SinglePerson(const SynthClass& k, const SynthPerformance& perf, const Clo
           for (int j = 0; j < 3; ++j) angles[12 + j] = kRelaxedThumb[j] * (1.0 - 2.0 * p);
         } else {
           angles = Closure(FingerPattern(motion, theta, e, perf.amplitude));
+          if (motion == SynthMotion::kPinch) {
+            // The thumb swings across to the index finger (HandKind::kPinch's axis).
+            const double p = e * std::min(1.0, perf.amplitude) * Pulse(theta);
+            for (int j = 0; j < 3; ++j) angles[12 + j] = kRelaxedThumb[j] + p * kPinchThumb[j];
+          }
         }
         if (side != 1) *left = angles;
         if (side != 0) *right = angles;
@@ -540,7 +562,7 @@ std::vector<SynthActorMotion> TwoPeople(const SynthClass& k, const SynthPerforma
   Script s[2];
   for (int a = 0; a < 2; ++a) {
     s[a].body = MakeBody(perf.heights_m[a]);
-    s[a].hand = MakeHand(k.axis_tilt_rad, false);
+    s[a].hand = MakeHand(k.axis_tilt_rad, HandKind::kFlex);
   }
   const double A = k.amplitude_deg * kDeg * perf.amplitude;
   const double B = k.secondary_deg * kDeg * perf.amplitude;
@@ -962,7 +984,7 @@ SynthActorMotion PerformBystander(int num_frames, double fps, double height_m, d
   s.body = MakeBody(height_m);
   s.yaw = yaw_rad;
   s.start = Vector3d(x, 0.0, z);
-  s.hand = MakeHand(0.0, false);
+  s.hand = MakeHand(0.0, HandKind::kFlex);
   const double arm = rng.Uniform(0.0, 40.0) * kDeg;
   const double sway = rng.Uniform(0.2, 0.5);
   const double phase = rng.Uniform(0.0, 2 * M_PI);

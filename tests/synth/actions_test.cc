@@ -170,6 +170,31 @@ TEST(SynthActionsTest, FingerJointsBendAboutOneFixedAxisPerSequence) {
   }
 }
 
+TEST(SynthActionsTest, PinchBringsTheThumbToTheIndexFingerAndFistDoesNot) {
+  // smplh52's right hand: index1..3 at kRightHandFirst, thumb1..3 at + 12;
+  // the skeleton has no tips, so the distal joints (index3, thumb3) stand in.
+  const int index3 = kRightHandFirst + 2, thumb3 = kRightHandFirst + 14;
+  for (int n : {20, 40}) {  // two class tables: other axis tilts
+    const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(n);
+    for (synth::SynthMotion motion : {synth::SynthMotion::kPinch, synth::SynthMotion::kFist}) {
+      const synth::SynthClass& c = ClassByMotion(classes, motion);
+      const std::vector<double> j = Joints(synth::PerformSynthClass(c, Performance(150))[0]);
+      double closest = 1e9, widest = 0;
+      for (int t = 0; t < 150; ++t) {
+        const double d = (JointOf(j, t, index3) - JointOf(j, t, thumb3)).norm();
+        closest = std::min(closest, d);
+        widest = std::max(widest, d);
+      }
+      if (motion == synth::SynthMotion::kPinch) {
+        EXPECT_LT(closest, 0.025) << c.name << " tilt " << c.axis_tilt_rad;
+        EXPECT_GT(widest, 0.06) << c.name;
+      } else {
+        EXPECT_GT(closest, 0.03) << c.name;  // a fist folds the thumb under, not onto the index
+      }
+    }
+  }
+}
+
 TEST(SynthActionsTest, RightHandMirrorsTheLeftWhenBothHandsAct) {
   const std::vector<synth::SynthClass> classes = synth::MakeSynthClasses(20);
   const synth::SynthClass& c = ClassByMotion(classes, synth::SynthMotion::kSpread);
