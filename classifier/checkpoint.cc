@@ -60,6 +60,8 @@ nlohmann::ordered_json ToJson(const ClassifierInfo& info) {
                     {"crop_eval", info.transform.crop_eval},
                     {"rotation", info.transform.rotation},
                     {"consecutive", info.transform.consecutive},
+                    {"face_front", info.transform.face_front},
+                    {"hands_from_wrist", info.transform.hands_from_wrist},
                     {"resize", "linear, align_corners=False"}};
   j["training"] = info.training;
   j["results"] = info.results;
@@ -114,6 +116,13 @@ ClassifierInfo InfoFromJson(const nlohmann::json& j, const std::string& source) 
     info.transform.rotation = t.at("rotation").get<double>();
     // Sidecars before a2m-gru have no "consecutive": the crop ratios.
     info.transform.consecutive = t.value("consecutive", false);
+    // Sidecars before it have no "face_front": off. The facing joints come
+    // from the skeleton by name.
+    info.transform.face_front = t.value("face_front", false);
+    info.transform.hands_from_wrist = t.value("hands_from_wrist", false);
+    const InputTransform named = DefaultTransform(info.skeleton, info.transform.window, info.transform.num_person);
+    std::copy(named.facing_joints, named.facing_joints + 4, info.transform.facing_joints);
+    info.transform.wrist_of = named.wrist_of;
     if (const std::string why = info.transform.Check(); !why.empty())
       throw core::InputError(source, "transform", why);
     if (info.transform.center_joint >= info.skeleton.num_joints())

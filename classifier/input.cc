@@ -14,6 +14,11 @@ std::string InputTransform::Check() const {
     return "crop ratios must satisfy 0 < crop_min <= crop_max <= 1";
   if (!(crop_eval > 0 && crop_eval <= 1.0)) return "crop_eval must be in (0, 1]";
   if (!(rotation >= 0 && rotation <= M_PI)) return "rotation must be in [0, pi]";
+  if (face_front)
+    for (int j : facing_joints)
+      if (j < 0) return "face_front needs the skeleton's left_hip, right_hip, left_shoulder and right_shoulder";
+  if (hands_from_wrist && std::none_of(wrist_of.begin(), wrist_of.end(), [](int w) { return w >= 0; }))
+    return "hands_from_wrist needs joints below a left_wrist or right_wrist";
   return "";
 }
 
@@ -24,6 +29,16 @@ InputTransform DefaultTransform(const core::Skeleton& skeleton, int window, int 
   int c = skeleton.Find("spine_mid");
   if (c < 0) c = skeleton.Find("spine1");
   t.center_joint = c < 0 ? 0 : c;
+  const char* facing[4] = {"left_hip", "right_hip", "left_shoulder", "right_shoulder"};
+  for (int k = 0; k < 4; ++k) t.facing_joints[k] = skeleton.Find(facing[k]);
+  const int wrists[2] = {skeleton.Find("left_wrist"), skeleton.Find("right_wrist")};
+  t.wrist_of.assign(skeleton.num_joints(), -1);
+  for (int j = 0; j < skeleton.num_joints(); ++j)
+    for (int a = skeleton.parents[j]; a >= 0; a = skeleton.parents[a])
+      if (a == wrists[0] || a == wrists[1]) {
+        t.wrist_of[j] = a;
+        break;
+      }
   return t;
 }
 
@@ -43,6 +58,27 @@ uint64_t SampleKey(uint64_t seed, int64_t epoch, int64_t index) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return z ^ (z >> 31);
+}
+
+void FacingRotation(const JointsView& in, const InputTransform& tr, double* R) {
+  const double identity[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  std::copy(identity, identity + 9, R);
+  if (!tr.face_front || in.frames <= 0 || in.actors <= 0) return;
+  const int V = in.joints;
+  for (int j : tr.facing_joints)
+    if (j < 0 || j >= V) return;
+  // Actor 1 at frame 0.
+  const auto at = [&](int j, int c) { return static_cast<double>(in.data[static_cast<size_t>(j) * 3 + c]); };
+  const int lh = tr.facing_joints[0], rh = tr.facing_joints[1], ls = tr.facing_joints[2],
+            rs = tr.facing_joints[3];
+  const double ax = at(lh, 0) - at(rh, 0) + at(ls, 0) - at(rs, 0);
+  const double az = at(lh, 2) - at(rh, 2) + at(ls, 2) - at(rs, 2);
+  const double norm = std::hypot(ax, az);
+  if (!(norm > 0.01)) return;
+  // R = [[c, 0, s], [0, 1, 0], [-s, 0, c]] takes (ax, 0, az) to (norm, 0, 0).
+  const double c = ax / norm, s = az / norm;
+  const double r[9] = {c, 0, s, 0, 1, 0, -s, 0, c};
+  std::copy(r, r + 9, R);
 }
 
 void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uint64_t key,
@@ -101,6 +137,16 @@ void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uin
         for (int k = 0; k < 3; ++k) r[i * 3 + j] += rz[i * 3 + k] * ryx[k * 3 + j];
       }
   }
+  if (tr.face_front) {
+    double f[9], rf[9];
+    FacingRotation(in, tr, f);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        rf[i * 3 + j] = 0;
+        for (int k = 0; k < 3; ++k) rf[i * 3 + j] += r[i * 3 + k] * f[k * 3 + j];
+      }
+    std::copy(rf, rf + 9, r);
+  }
 
   // Centre: actor 1's centre joint at the first frame.
   const size_t frame_stride = static_cast<size_t>(in.actors) * V * 3;
@@ -112,6 +158,7 @@ void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uin
   // F.interpolate computes source positions (clamped at 0).
   const double scale = static_cast<double>(length) / T;
   const int actors = std::min(in.actors, M);
+  const bool from_wrist = tr.hands_from_wrist && static_cast<int>(tr.wrist_of.size()) == V;
   for (int t = 0; t < T; ++t) {
     double src = std::max(0.0, scale * (t + 0.5) - 0.5);
     int i0 = static_cast<int>(std::floor(src));
@@ -124,7 +171,13 @@ void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uin
       for (int v = 0; v < V; ++v) {
         const size_t at = (static_cast<size_t>(m) * V + v) * 3;
         double p[3];
-        for (int c = 0; c < 3; ++c) p[c] = w0 * (f0[at + c] - o[c]) + w1 * (f1[at + c] - o[c]);
+        if (from_wrist && tr.wrist_of[v] >= 0) {
+          // Relative to this frame's wrist of the same actor.
+          const size_t w = (static_cast<size_t>(m) * V + tr.wrist_of[v]) * 3;
+          for (int c = 0; c < 3; ++c) p[c] = w0 * (f0[at + c] - f0[w + c]) + w1 * (f1[at + c] - f1[w + c]);
+        } else {
+          for (int c = 0; c < 3; ++c) p[c] = w0 * (f0[at + c] - o[c]) + w1 * (f1[at + c] - o[c]);
+        }
         for (int c = 0; c < 3; ++c) {
           const double q = r[c * 3 + 0] * p[0] + r[c * 3 + 1] * p[1] + r[c * 3 + 2] * p[2];
           // out[c][t][v][m]

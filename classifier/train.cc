@@ -130,6 +130,8 @@ void TrainOptions::Bind(formats::ConfigBinder* b) {
   b->Bind("strides", &strides, "temporal stride per unit (empty: the architecture's)");
   b->Bind("rotation", &rotation, "training rotation range, radians about each axis");
   b->Bind("crop_min", &crop_min, "smallest training crop, as a fraction of the frames");
+  b->Bind("face_front", &face_front, "turn each sequence about the up axis so actor 1 faces one way");
+  b->Bind("hands_from_wrist", &hands_from_wrist, "joints below a wrist relative to it (fingers at their own scale)");
   b->Bind("dropout", &dropout, "dropout before the final layer");
   b->Bind("seed", &seed, "seed of initialisation, order and augmentation");
 }
@@ -176,6 +178,20 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
   info.transform = TransformForArch(info.spec, info.skeleton);
   info.transform.rotation = o.rotation;
   info.transform.crop_min = o.crop_min;
+  info.transform.face_front = o.face_front;
+  info.transform.hands_from_wrist = o.hands_from_wrist;
+  // Both are on by default: a skeleton without the joints they need trains
+  // without them, said here and recorded in the sidecar.
+  for (bool* on : {&info.transform.face_front, &info.transform.hands_from_wrist}) {
+    if (!*on) continue;
+    InputTransform alone = info.transform;
+    alone.face_front = on == &info.transform.face_front;
+    alone.hands_from_wrist = !alone.face_front;
+    if (const std::string why = alone.Check(); !why.empty()) {
+      spdlog::warn("classifier: {} ({}); training without it", why, info.skeleton.Id());
+      *on = false;
+    }
+  }
   std::vector<int> class_of_label(count.size(), -1);
   for (size_t c = 0; c < count.size(); ++c) {
     if (count[c] == 0) {

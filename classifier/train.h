@@ -48,6 +48,12 @@ struct TrainOptions {
   // accuracy (docs/BENCHMARKS.md).
   double rotation = 0.1;
   double crop_min = 0.8;
+  // The input's view normalisation and hand joints from the wrist
+  // (InputTransform::face_front, hands_from_wrist): CTR-GCN has neither
+  // (configs/classifier_ctrgcn.yaml turns them off); on the synthetic corpus
+  // they took ctrgcn-lite from 0.86 to 0.96 top-1 (docs/BENCHMARKS.md).
+  bool face_front = true;
+  bool hands_from_wrist = true;
   double dropout = 0.0;
   int seed = 0;
 

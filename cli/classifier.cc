@@ -352,6 +352,9 @@ struct ImportCli {
   std::string pytorch, topology, classes_from, out, arch = "ctrgcn", key;
   int first_source_id = 1;
   int window = 0;  // 0: the architecture's
+  // The input the weights were trained with (InputTransform): dsag's
+  // defaults turn both on; CTR-GCN's and action2motion's own have neither.
+  bool face_front = false, hands_from_wrist = false;
   bool json = false;
 };
 
@@ -412,6 +415,10 @@ int Import(const ImportCli& c) {
                            "missing or not 2-D: expected " + c.arch + "'s final layer (classes, features)");
   const int rows = static_cast<int>(fc->shape[0]);
   info.transform = classifier::TransformForArch(info.spec, info.skeleton);
+  info.transform.face_front = c.face_front;
+  info.transform.hands_from_wrist = c.hands_from_wrist;
+  if (const std::string why = info.transform.Check(); !why.empty())
+    throw core::UsageError("--face-front/--hands-from-wrist: " + why + " (" + info.skeleton.Id() + ")");
   // Row r of the network is source id r + first_source_id (NTU: action r + 1).
   const formats::DatasetReader reader(c.classes_from);
   std::vector<std::string> names(rows);
@@ -452,9 +459,17 @@ int Export(const std::string& model_path, const std::string& out, bool json) {
   const std::vector<uint8_t> bytes =
       formats::SerializeTorchStateDict(classifier::ExportState(*clf.model));
   formats::WriteFileAtomic(out, bytes.data(), bytes.size());
-  nlohmann::ordered_json j = {{"out", out}, {"bytes", bytes.size()}};
+  // The state_dict holds the weights, not the input transform: say what an
+  // import must be told to read inputs as this classifier does.
+  std::string flags;
+  if (clf.info.transform.face_front) flags += " --face-front";
+  if (clf.info.transform.hands_from_wrist) flags += " --hands-from-wrist";
+  nlohmann::ordered_json j = {{"out", out}, {"bytes", bytes.size()}, {"import_flags", flags.empty() ? "" : flags.substr(1)}};
   if (json) PrintJson(j);
-  else std::cout << fmt::format("wrote {} ({} bytes): torch.load it, then load_state_dict(strict=True)\n", out, bytes.size());
+  else
+    std::cout << fmt::format("wrote {} ({} bytes): torch.load it, then load_state_dict(strict=True){}\n", out,
+                             bytes.size(),
+                             flags.empty() ? "" : "; its input transform needs `dsag classifier import" + flags + "`");
   return kExitOk;
 }
 
@@ -531,6 +546,10 @@ int RunClassifier(int argc, char** argv) {
   i->add_option("--first-source-id", imp.first_source_id, "Source id of output row 0 (NTU: action 1)")
       ->capture_default_str();
   i->add_option("--key", imp.key, "Key of the state_dict inside a checkpoint dict");
+  i->add_flag("--face-front", imp.face_front,
+              "The weights read inputs turned to face +x (dsag's default training; not CTR-GCN's)");
+  i->add_flag("--hands-from-wrist", imp.hands_from_wrist,
+              "The weights read finger joints relative to the wrist (dsag's default training; not CTR-GCN's)");
   i->add_option("--out", imp.out, "Output classifier NAME.pt (+ NAME.json)")->required();
   i->add_flag("--json", imp.json, "Print one JSON object");
   AddCommonOptions(i, &common);

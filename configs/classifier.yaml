@@ -23,5 +23,14 @@ window: 0            # 0: the architecture's (ctrgcn-lite 32 frames, ctrgcn 64, 
 # underfit small corpora (docs/BENCHMARKS.md).
 rotation: 0.1         # training rotation about each axis, radians (CTR-GCN random_rot)
 crop_min: 0.8         # smallest training crop ratio (CTR-GCN p_interval [crop_min, 1])
+# Turn each sequence about the up axis so that actor 1 faces one way at its
+# first frame (2s-AGCN's view normalisation; CTR-GCN does not): estimator
+# outputs are in camera coordinates, and the same action seen by another
+# camera is otherwise another motion to learn from few samples.
+face_front: true
+# Joints below a wrist (the fingers) relative to it, so that the input batch
+# norm scales finger motion by its own spread, not by the arm's: a pinch and
+# a fist differ by a few centimetres at the same arm pose.
+hands_from_wrist: true
 dropout: 0.0
 seed: 0

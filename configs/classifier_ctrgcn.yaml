@@ -18,5 +18,7 @@ strides: []           # temporal stride per unit; empty: the architecture's
 window: 64
 rotation: 0.3         # training rotation about each axis, radians (CTR-GCN random_rot)
 crop_min: 0.5         # smallest training crop ratio (CTR-GCN p_interval [0.5, 1])
+face_front: false     # CTR-GCN's input: no view normalisation (configs/classifier.yaml)
+hands_from_wrist: false  # every joint relative to the centre joint, as CTR-GCN
 dropout: 0.0
 seed: 0

@@ -109,6 +109,8 @@ TEST(CheckpointTest, SavesAndLoadsWeightsAndSidecar) {
   info.spec = CtrGcnLiteSpec();
   info.skeleton = core::SkeletonFromId("smpl24");
   info.transform = DefaultTransform(info.skeleton, info.spec.window, 2);
+  info.transform.face_front = true;
+  info.transform.hands_from_wrist = true;
   info.class_names = {"a", "b", "c"};
   info.class_source_ids = {1, 2, 7};
   torch::manual_seed(0);
@@ -120,6 +122,10 @@ TEST(CheckpointTest, SavesAndLoadsWeightsAndSidecar) {
   LoadedClassifier back = LoadClassifier(path);
   EXPECT_EQ(back.info.class_source_ids, info.class_source_ids);
   EXPECT_EQ(back.info.skeleton.Id(), "smpl24");
+  EXPECT_TRUE(back.info.transform.face_front);
+  EXPECT_TRUE(back.info.transform.hands_from_wrist);
+  EXPECT_EQ(back.info.transform.wrist_of, info.transform.wrist_of);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(back.info.transform.facing_joints[k], info.transform.facing_joints[k]);
   const torch::Tensor x = torch::randn({2, 3, info.spec.window, 24, 2});
   torch::InferenceMode g;
   EXPECT_TRUE(torch::equal(m->Forward(x).logits, back.model->Forward(x).logits));

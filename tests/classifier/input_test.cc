@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <set>
 
 #include "core/skeleton.h"
@@ -136,6 +138,118 @@ TEST(InputTransformTest, ShortSequencesAreStretchedNotCroppedBelowTheWindow) {
   EXPECT_FLOAT_EQ(Sample(out, tr, V, 0, tr.window - 1, 0, 0), 9.0f);
   for (int t = 1; t < tr.window; ++t)
     EXPECT_GE(Sample(out, tr, V, 0, t, 0, 0), Sample(out, tr, V, 0, t - 1, 0, 0));
+}
+
+// Random joints of two actors on `skeleton`, every frame, and the same
+// motion turned by `yaw` about y and shifted.
+std::vector<float> RandomMotion(int frames, int actors, int joints, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0.0f, 0.3f);
+  std::vector<float> v(static_cast<size_t>(frames) * actors * joints * 3);
+  for (float& x : v) x = n(rng);
+  return v;
+}
+
+std::vector<float> Turned(const std::vector<float>& v, double yaw) {
+  std::vector<float> w(v.size());
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  for (size_t i = 0; i < v.size(); i += 3) {
+    w[i] = static_cast<float>(c * v[i] + s * v[i + 2] + 1.5);
+    w[i + 1] = static_cast<float>(v[i + 1] - 0.2);
+    w[i + 2] = static_cast<float>(-s * v[i] + c * v[i + 2] + 4.0);
+  }
+  return w;
+}
+
+TEST(InputTransformTest, FaceFrontMakesTheSampleIndependentOfTheViewAboutTheUpAxis) {
+  const core::Skeleton sk = core::SkeletonFromId("smpl24");
+  const int frames = 40, V = sk.num_joints();
+  InputTransform tr = DefaultTransform(sk, 16, 2);
+  ASSERT_EQ(tr.facing_joints[0], sk.Find("left_hip"));
+  ASSERT_EQ(tr.facing_joints[3], sk.Find("right_shoulder"));
+  EXPECT_FALSE(tr.face_front);  // CTR-GCN's own input: off
+  tr.face_front = true;
+  EXPECT_EQ(tr.Check(), "");
+  const std::vector<float> a = RandomMotion(frames, 2, V, 3);
+  const size_t n = 3 * tr.window * V * tr.num_person;
+  std::vector<float> sa(n), sb(n), off(n), offb(n);
+  BuildSample({a.data(), frames, 2, V}, tr, false, 0, sa.data());
+  for (double yaw : {0.4, 1.9, -2.8}) {
+    const std::vector<float> b = Turned(a, yaw);
+    BuildSample({b.data(), frames, 2, V}, tr, false, 0, sb.data());
+    for (size_t i = 0; i < n; ++i) ASSERT_NEAR(sa[i], sb[i], 1e-5) << yaw << " " << i;
+    // Training samples too: the same key, the same augmentation after the turn.
+    BuildSample({a.data(), frames, 2, V}, tr, true, SampleKey(1, 2, 3), off.data());
+    BuildSample({b.data(), frames, 2, V}, tr, true, SampleKey(1, 2, 3), offb.data());
+    for (size_t i = 0; i < n; ++i) ASSERT_NEAR(off[i], offb[i], 1e-5) << yaw << " " << i;
+  }
+  // Without it the turn shows.
+  tr.face_front = false;
+  const std::vector<float> b = Turned(a, 1.0);
+  BuildSample({a.data(), frames, 2, V}, tr, false, 0, sa.data());
+  BuildSample({b.data(), frames, 2, V}, tr, false, 0, sb.data());
+  double diff = 0;
+  for (size_t i = 0; i < n; ++i) diff = std::max(diff, std::abs(static_cast<double>(sa[i] - sb[i])));
+  EXPECT_GT(diff, 0.1);
+  // The turn puts actor 1's left-from-right direction at frame 0 on +x.
+  tr.face_front = true;
+  double R[9];
+  FacingRotation({b.data(), frames, 2, V}, tr, R);
+  const auto p = [&](int j, int c) { return static_cast<double>(b[static_cast<size_t>(j) * 3 + c]); };
+  const double dx = p(tr.facing_joints[0], 0) - p(tr.facing_joints[1], 0) + p(tr.facing_joints[2], 0) -
+                    p(tr.facing_joints[3], 0);
+  const double dz = p(tr.facing_joints[0], 2) - p(tr.facing_joints[1], 2) + p(tr.facing_joints[2], 2) -
+                    p(tr.facing_joints[3], 2);
+  EXPECT_NEAR(R[6] * dx + R[8] * dz, 0.0, 1e-9);
+  EXPECT_GT(R[0] * dx + R[2] * dz, 0.0);
+  EXPECT_DOUBLE_EQ(R[4], 1.0);
+  // A degenerate first frame (all zero) leaves the identity.
+  std::vector<float> zero(a.size(), 0.0f);
+  FacingRotation({zero.data(), frames, 2, V}, tr, R);
+  EXPECT_DOUBLE_EQ(R[0], 1.0);
+  EXPECT_DOUBLE_EQ(R[2], 0.0);
+  // A skeleton without the joints cannot have it.
+  tr.facing_joints[2] = -1;
+  EXPECT_NE(tr.Check().find("left_shoulder"), std::string::npos);
+}
+
+TEST(InputTransformTest, HandsFromWristGiveJointsBelowAWristRelativeToIt) {
+  const core::Skeleton sk = core::SkeletonFromId("smplh52");
+  const int frames = 50, V = sk.num_joints();
+  InputTransform tr = DefaultTransform(sk, 16, 2);
+  const int lw = sk.Find("left_wrist"), rw = sk.Find("right_wrist");
+  EXPECT_EQ(tr.wrist_of[sk.Find("right_index1")], rw);
+  EXPECT_EQ(tr.wrist_of[sk.Find("right_thumb3")], rw);
+  EXPECT_EQ(tr.wrist_of[sk.Find("left_pinky2")], lw);
+  EXPECT_EQ(tr.wrist_of[lw], -1);
+  EXPECT_EQ(tr.wrist_of[sk.Find("head")], -1);
+  EXPECT_EQ(std::count_if(tr.wrist_of.begin(), tr.wrist_of.end(), [](int w) { return w >= 0; }), 30);
+  const std::vector<float> a = RandomMotion(frames, 2, V, 9);
+  const size_t n = 3 * tr.window * V * tr.num_person;
+  for (bool face : {false, true}) {
+    tr.face_front = face;
+    std::vector<float> off(n), on(n);
+    tr.hands_from_wrist = false;
+    BuildSample({a.data(), frames, 2, V}, tr, true, SampleKey(3, 1, 4), off.data());
+    tr.hands_from_wrist = true;
+    BuildSample({a.data(), frames, 2, V}, tr, true, SampleKey(3, 1, 4), on.data());
+    // The crop, resize and turn are linear: a finger's sample is its
+    // centred sample minus its wrist's; every other joint is as before.
+    for (int c = 0; c < 3; ++c)
+      for (int t = 0; t < tr.window; ++t)
+        for (int j = 0; j < V; ++j)
+          for (int m = 0; m < 2; ++m) {
+            const float expected = tr.wrist_of[j] >= 0
+                                       ? Sample(off, tr, V, c, t, j, m) - Sample(off, tr, V, c, t, tr.wrist_of[j], m)
+                                       : Sample(off, tr, V, c, t, j, m);
+            ASSERT_NEAR(Sample(on, tr, V, c, t, j, m), expected, 1e-5) << face << " " << c << " " << t << " " << j;
+          }
+  }
+  // ntu25's hand, tip and thumb hang from its wrists too.
+  const core::Skeleton ntu = core::SkeletonFromId("ntu25");
+  const InputTransform nt = DefaultTransform(ntu, 16, 2);
+  EXPECT_EQ(nt.wrist_of[ntu.Find("right_hand_tip")], ntu.Find("right_wrist"));
+  EXPECT_EQ(std::count_if(nt.wrist_of.begin(), nt.wrist_of.end(), [](int w) { return w >= 0; }), 6);
 }
 
 }  // namespace

@@ -172,10 +172,20 @@ TEST_F(ClassifierCommandsTest, ExportAndImportRoundTripAndImportChecksTheClasses
   EXPECT_NE(bad.err.find("'shake hands' (source id 58) has no row"), std::string::npos) << bad.err;
   EXPECT_FALSE(fs::exists(dir_->File("imp.pt")));
   const std::string ids123 = WriteData(*dir_, "ids123.h5", {1, 2, 3});
+  // The state_dict carries the weights, not dsag's input transform: export
+  // names the flags an import needs, and without them the features differ.
+  EXPECT_NE(e.out.find("dsag classifier import --face-front --hands-from-wrist"), std::string::npos) << e.out;
+  const CommandResult plain = RunDsag({"classifier", "import", "--pytorch", dir_->File("sd.pt"), "--arch",
+                                       "ctrgcn-lite", "--topology", "smplh52", "--classes-from", ids123,
+                                       "--out", dir_->File("plain.pt")});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
   const CommandResult ok = RunDsag({"classifier", "import", "--pytorch", dir_->File("sd.pt"), "--arch",
                                     "ctrgcn-lite", "--topology", "smplh52", "--classes-from", ids123,
-                                    "--out", dir_->File("imp.pt")});
+                                    "--out", dir_->File("imp.pt"), "--face-front", "--hands-from-wrist"});
   ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  const CommandResult fp = RunDsag({"classifier", "features", "--data", ids123, "--split", "all",
+                                    "--model", dir_->File("plain.pt"), "--out", dir_->File("fp.npy")});
+  ASSERT_EQ(fp.exit_code, 0) << fp.err;
   const CommandResult f = RunDsag({"classifier", "features", "--data", ids123, "--split", "all",
                                    "--model", dir_->File("imp.pt"), "--out", dir_->File("fi.npy")});
   ASSERT_EQ(f.exit_code, 0) << f.err;
@@ -183,6 +193,7 @@ TEST_F(ClassifierCommandsTest, ExportAndImportRoundTripAndImportChecksTheClasses
                                    "--model", dir_->File("clf.pt"), "--out", dir_->File("fo.npy")});
   ASSERT_EQ(g.exit_code, 0) << g.err;
   EXPECT_EQ(formats::ReadNpy(dir_->File("fi.npy")).ToFloat(), formats::ReadNpy(dir_->File("fo.npy")).ToFloat());
+  EXPECT_NE(formats::ReadNpy(dir_->File("fp.npy")).ToFloat(), formats::ReadNpy(dir_->File("fo.npy")).ToFloat());
 }
 
 TEST_F(ClassifierCommandsTest, A2mGruTrainsEvaluatesAndItsWeightsImport) {
@@ -228,7 +239,7 @@ TEST_F(ClassifierCommandsTest, A2mGruTrainsEvaluatesAndItsWeightsImport) {
   EXPECT_FALSE(fs::exists(dir_->File("gru_imp.pt")));
   const CommandResult imp = RunDsag({"classifier", "import", "--pytorch", dir_->File("gru_sd.pt"), "--arch",
                                      "a2m-gru", "--topology", "smplh52", "--classes-from", ids123, "--out",
-                                     dir_->File("gru_imp.pt")});
+                                     dir_->File("gru_imp.pt"), "--face-front", "--hands-from-wrist"});
   ASSERT_EQ(imp.exit_code, 0) << imp.err;
   // --classifier, `metrics score`'s name, names the model here too.
   const CommandResult fi = RunDsag({"classifier", "features", "--data", ids123, "--split", "all",
