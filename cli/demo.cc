@@ -227,13 +227,16 @@ int RunDemo(int argc, char** argv) {
   synth.corpus.classes = 8;
   synth.corpus.per_class = 6;
   bool force = false, quick = false;
-  int classifier_epochs = 40, generator_epochs = 600;
+  int classifier_epochs = 40, generator_epochs = 600, generator_restarts = 3;
   AddCommonOptions(&app, &common);
   app.add_flag("--quick", quick, "Only the data path (synth, prep, compare, MMD floor, pictures): seconds");
   app.add_option("--classifier-epochs", classifier_epochs, "Epochs of the classifier")
       ->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--generator-epochs", generator_epochs, "Epochs of the generator")
       ->capture_default_str()->check(CLI::Range(1, 10000));
+  app.add_option("--generator-restarts", generator_restarts,
+                 "Generator seeds tried for 150 epochs each; the lowest training loss trains on (1: none)")
+      ->capture_default_str()->check(CLI::Range(1, 100));
   app.add_option("--out", out, "Output folder");
   app.add_flag("--json", json, "Print the report (report.json) on stdout instead of a text summary");
   app.add_option("--format", format, "Estimator layout of the corpus")
@@ -369,6 +372,7 @@ int RunDemo(int argc, char** argv) {
         std::string source;
         b.LoadString(model::GeneratorConfigText("tiny", &source), source);
         b.Set("epochs=" + std::to_string(generator_epochs), "dsag demo");
+        b.Set("restarts=" + std::to_string(generator_restarts), "dsag demo");
         r.config_yaml = b.Dump();
         r.out_dir = run.string();
         if (fs::exists(run / "last.pt")) fs::remove(run / "last.pt");
@@ -376,6 +380,8 @@ int RunDemo(int argc, char** argv) {
         WriteLossChart((run / "loss.png").string(), tr.log);
         report["generator"] = nlohmann::ordered_json{{"out", (run / "last.pt").string()},
                                {"epochs", generator_epochs},
+                               {"restarts", generator_restarts},
+                               {"seed", model::LoadGenerator((run / "last.pt").string()).info.config.seed},
                                {"train_samples", tr.samples},
                                {"parameters", tr.parameters},
                                {"first_loss", tr.log.empty() ? 0.0 : tr.log.front().loss},

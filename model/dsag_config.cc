@@ -52,6 +52,9 @@ void DsagConfig::Bind(formats::ConfigBinder* b) {
   b->Bind("lr_step_until", &lr_step_until, "epoch after which the learning rate stays");
   b->Bind("noise_warmup", &noise_warmup,
           "epochs over which the posterior sample's noise grows linearly from 0 to 1 (0: none, the release)");
+  b->Bind("restarts", &restarts,
+          "runs with seeds seed, seed+1, ... tried for restart_epochs; the lowest loss trains on (1: none)");
+  b->Bind("restart_epochs", &restart_epochs, "epochs each restart is tried for");
   b->Bind("seed", &seed, "seed of initialisation, order and sampling");
 }
 
@@ -88,6 +91,8 @@ std::string DsagConfig::Check() const {
   if (!(lr_gamma > 0 && lr_gamma <= 1)) return "lr_gamma must be in (0, 1]";
   if (lr_step_until < 0) return "lr_step_until must be >= 0";
   if (noise_warmup < 0 || noise_warmup > 100000) return "noise_warmup must be in 0..100000";
+  if (restarts < 1 || restarts > 100) return "restarts must be in 1..100";
+  if (restart_epochs < 1 || restart_epochs > 100000) return "restart_epochs must be in 1..100000";
   if (seed < 0) return "seed must be >= 0";
   return "";
 }

@@ -64,6 +64,13 @@ struct DsagConfig {
   double lr_gamma = 0.5;     // StepLR gamma
   int lr_step_until = 170;   // the release steps the scheduler only before this epoch
   int noise_warmup = 0;      // epochs over which the posterior noise grows linearly to 1 (0: none)
+  // Random restarts (TrainGenerator): train `restarts` runs with seeds seed,
+  // seed+1, ... for restart_epochs epochs each, keep the one with the lowest
+  // mean training loss over its last 10 of them and train it on to `epochs`
+  // (the same weights as that seed's uninterrupted run); restart_epochs >=
+  // epochs keeps the best of full runs. 1: no restarts.
+  int restarts = 1;
+  int restart_epochs = 150;
   int seed = 0;
 
   void Bind(formats::ConfigBinder* binder);

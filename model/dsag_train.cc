@@ -244,7 +244,9 @@ LoadedGenerator LoadGenerator(const std::string& path) {
   return g;
 }
 
-TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const EpochRow&)>& on_epoch) {
+namespace {
+
+TrainResult TrainOne(const TrainRequest& r, const std::function<void(const EpochRow&)>& on_epoch) {
   const DsagConfig& c = r.config;
   if (const std::string why = c.Check(); !why.empty()) throw core::UsageError("generator config: " + why);
   if (!core::IsTopologicallyOrdered(r.skeleton))
@@ -344,8 +346,9 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
     }
     group->Barrier();  // the checkpoint is whole before any rank goes on
   };
-  if (c.epochs == 0 || start == c.epochs) {
-    save();
+  const int stop = r.stop_after > 0 ? std::min(r.stop_after, c.epochs) : c.epochs;
+  if (c.epochs == 0 || start >= stop) {
+    if (start == 0) save();
     return result;
   }
 
@@ -355,10 +358,10 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
   const int64_t batches = (per_rank + B - 1) / B;
   core::ProgressBarOptions bar_options;
   bar_options.label = world > 1 ? fmt::format("train (rank 0 of {})", world) : "train";
-  bar_options.total = batches * (c.epochs - start);
+  bar_options.total = batches * (stop - start);
   if (!main_rank) bar_options.mode = core::ProgressBarOptions::Mode::kOff;
   core::ProgressBar bar(bar_options);
-  for (int epoch = start; epoch < c.epochs; ++epoch) {
+  for (int epoch = start; epoch < stop; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     // Each rank draws its own posterior noise (rank 0: a one-process run's).
     torch::manual_seed(static_cast<uint64_t>(c.seed) * 1000003ull + epoch + 1 +
@@ -434,6 +437,98 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
   }
   bar.Finish();
   return result;
+}
+
+// The effective config's YAML with `seed` set (every other key as given).
+std::string YamlWithSeed(const DsagConfig& config, int seed) {
+  DsagConfig c = config;
+  c.seed = seed;
+  formats::ConfigBinder b;
+  c.Bind(&b);
+  return b.Dump();
+}
+
+// A restart candidate's score: its mean training loss over its last (up to) 10 epochs.
+double CandidateScore(const std::vector<EpochRow>& log) {
+  const size_t n = std::min<size_t>(10, log.size());
+  double sum = 0;
+  for (size_t k = log.size() - n; k < log.size(); ++k) sum += log[k].loss;
+  return n ? sum / static_cast<double>(n) : std::numeric_limits<double>::infinity();
+}
+
+void CopyFileAtomic(const fs::path& from, const fs::path& to) {
+  const std::vector<uint8_t> bytes = formats::ReadFileBytes(from.string());
+  core::WriteFileAtomic(to.string(), bytes.data(), bytes.size());
+}
+
+}  // namespace
+
+TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const EpochRow&)>& on_epoch) {
+  const DsagConfig& c = r.config;
+  if (const std::string why = c.Check(); !why.empty()) throw core::UsageError("generator config: " + why);
+  if (c.restarts <= 1) return TrainOne(r, on_epoch);
+  if (!r.init_from.empty())
+    throw core::UsageError("restarts > 1 tries fresh initialisations; it cannot start from --init-from");
+  TrainRequest base = r;
+  base.group = r.group ? r.group : ProcessGroup::Join(core::LaunchInfo());  // world 1
+  const bool main_rank = base.group->is_main();
+  const fs::path dir(r.out_dir), restarts = dir / "restarts", chosen_path = restarts / "chosen.json";
+  int chosen = -1;
+  if (r.resume && fs::exists(chosen_path)) {
+    const std::vector<uint8_t> bytes = formats::ReadFileBytes(chosen_path.string());
+    try {
+      const nlohmann::json j = nlohmann::json::parse(bytes.begin(), bytes.end());
+      chosen = j.at("chosen_seed").get<int>();
+      if (chosen < c.seed || chosen >= c.seed + c.restarts) throw std::out_of_range("not one of the candidates");
+    } catch (const std::exception& e) {
+      throw core::InputError(chosen_path.string(), "chosen_seed",
+                             std::string("--resume: not a restart record of this config: ") + e.what());
+    }
+    spdlog::info("resuming the restart with seed {} (chosen earlier, {})", chosen, chosen_path.string());
+  } else {
+    nlohmann::ordered_json candidates = nlohmann::ordered_json::array();
+    double best = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < c.restarts; ++k) {
+      TrainRequest cand = base;
+      cand.config.seed = c.seed + k;
+      cand.config_yaml = YamlWithSeed(c, cand.config.seed);
+      cand.out_dir = (restarts / fmt::format("seed_{}", cand.config.seed)).string();
+      cand.stop_after = std::min(c.restart_epochs, c.epochs);  // restart_epochs >= epochs: best of full runs
+      cand.resume = r.resume && fs::exists(fs::path(cand.out_dir) / "last.pt");
+      if (main_rank) fs::create_directories(cand.out_dir);
+      spdlog::info("restart {} of {}: seed {}, {} epochs", k + 1, c.restarts, cand.config.seed, c.restart_epochs);
+      const TrainResult t = TrainOne(cand, nullptr);
+      const double score = CandidateScore(t.log);
+      candidates.push_back({{"seed", cand.config.seed}, {"loss_last_10_epochs", score}, {"dir", cand.out_dir}});
+      // Ties and NaN go to the earlier seed.
+      if (score < best) {
+        best = score;
+        chosen = cand.config.seed;
+      }
+    }
+    if (chosen < 0) chosen = c.seed;
+    spdlog::info("restarts: seed {} has the lowest training loss ({:.4f}); it trains on to epoch {}", chosen, best,
+                 c.epochs);
+    if (main_rank) {
+      const nlohmann::ordered_json record = {{"restart_epochs", c.restart_epochs},
+                                             {"criterion", "mean training loss over the last 10 epochs"},
+                                             {"candidates", candidates},
+                                             {"chosen_seed", chosen}};
+      core::WriteFileAtomic(chosen_path.string(), record.dump(2) + "\n");
+    }
+  }
+  const fs::path from = restarts / fmt::format("seed_{}", chosen);
+  TrainRequest main = base;
+  main.config.seed = chosen;
+  main.config_yaml = YamlWithSeed(c, chosen);
+  main.resume = true;
+  if (main_rank && !(r.resume && fs::exists(dir / "last.pt") && fs::exists(dir / "last.optim.pt"))) {
+    // The candidate's state continues in RUN: its weights, optimiser, log.
+    for (const char* name : {"last.pt", "last.json", "last.optim.pt", "train.csv"})
+      CopyFileAtomic(from / name, dir / name);
+  }
+  base.group->Barrier();
+  return TrainOne(main, on_epoch);
 }
 
 std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateRequest& r) {

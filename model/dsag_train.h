@@ -88,6 +88,9 @@ struct TrainRequest {
   std::string out_dir;
   bool resume = false;
   std::string init_from;  // a state_dict to start from (strict names and shapes)
+  // Stop after this many epochs (0: config.epochs); the schedule stays that
+  // of config.epochs, so a resume to them equals an uninterrupted run.
+  int stop_after = 0;
   // Data-parallel: this process's group (null or world 1: one process). Each
   // rank trains on its shard of every epoch (batch_size rows per rank and
   // step), gradients are averaged over ranks, rank 0 alone writes the run
@@ -110,6 +113,10 @@ struct TrainResult {
 // Trains and writes RUN/last.{pt,json,optim.pt} and RUN/train.csv after
 // every epoch. --resume continues from them and ends with the same weights
 // as an uninterrupted run. `on_epoch` runs after each epoch's files.
+// With config.restarts > 1, each candidate seed trains in
+// RUN/restarts/seed_<s>/ for restart_epochs, RUN/restarts/chosen.json
+// records their losses and the choice, and the chosen candidate's files
+// continue in RUN (--resume picks up in either phase).
 TrainResult TrainGenerator(const TrainRequest& request,
                            const std::function<void(const EpochRow&)>& on_epoch = nullptr);
 

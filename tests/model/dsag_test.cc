@@ -521,6 +521,57 @@ TEST(DsagTrain, NoiseWarmupGrowsThePosteriorNoiseByEpochAndResumes) {
   EXPECT_DOUBLE_EQ(full.log.back().loss, resumed.log.back().loss);
 }
 
+TEST(DsagTrain, RestartsKeepTheLowestLossSeedAndEqualItsUninterruptedRun) {
+  testing::TempDir dir;
+  for (const char* sub : {"run", "plain"}) fs::create_directories(dir.File(sub));
+  TrainRequest r = Request(dir.File("run"), 3);
+  r.config.seed = 5;
+  r.config.restarts = 3;
+  r.config.restart_epochs = 2;
+  const TrainResult result = TrainGenerator(r);
+  ASSERT_EQ(result.log.size(), 3u);
+  const auto bytes = formats::ReadFileBytes(dir.File("run/restarts/chosen.json"));
+  const nlohmann::json record = nlohmann::json::parse(bytes.begin(), bytes.end());
+  ASSERT_EQ(record.at("candidates").size(), 3u);
+  const int chosen = record.at("chosen_seed").get<int>();
+  double lowest = 1e300;
+  for (int k = 0; k < 3; ++k) {
+    const nlohmann::json& c = record.at("candidates")[k];
+    EXPECT_EQ(c.at("seed").get<int>(), 5 + k);
+    EXPECT_TRUE(fs::exists(dir.File(fmt::format("run/restarts/seed_{}/last.pt", 5 + k))));
+    lowest = std::min(lowest, c.at("loss_last_10_epochs").get<double>());
+  }
+  EXPECT_EQ(record.at("candidates")[chosen - 5].at("loss_last_10_epochs").get<double>(), lowest);
+  // The score is the candidate's mean loss over its (two) epochs, and the
+  // run goes on from that candidate: its first two epochs are the log's.
+  EXPECT_DOUBLE_EQ(0.5 * (result.log[0].loss + result.log[1].loss), lowest);
+  // The kept run is the chosen seed's uninterrupted one, and says so.
+  TrainRequest plain = Request(dir.File("plain"), 3);
+  plain.config.seed = chosen;
+  const TrainResult uninterrupted = TrainGenerator(plain);
+  const auto a = formats::ReadTorchStateDict(dir.File("run/last.pt"));
+  const auto b = formats::ReadTorchStateDict(dir.File("plain/last.pt"));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].bytes, b[k].bytes) << a[k].name;
+  EXPECT_DOUBLE_EQ(uninterrupted.log.back().loss, result.log.back().loss);
+  EXPECT_EQ(LoadGenerator(dir.File("run/last.pt")).info.config.seed, chosen);
+  // --resume to more epochs continues the chosen run, not the selection.
+  TrainRequest more = r;
+  more.config.epochs = 4;
+  more.resume = true;
+  ASSERT_EQ(TrainGenerator(more).log.size(), 4u);
+  plain.config.epochs = 4;
+  plain.resume = true;
+  EXPECT_DOUBLE_EQ(TrainGenerator(plain).log.back().loss,
+                   LoadGenerator(dir.File("run/last.pt")).info.results.at("log").back().at("loss").get<double>());
+  // Restarts are fresh initialisations: not with --init-from.
+  TrainRequest init = r;
+  init.init_from = dir.File("plain/last.pt");
+  EXPECT_THROW(TrainGenerator(init), core::UsageError);
+  r.config.restarts = 0;
+  EXPECT_NE(r.config.Check().find("restarts"), std::string::npos);
+}
+
 TEST(TorchRuntime, ThreadsGoToLibtorchAndOpenBlasStaysSingleThreaded) {
   // Every torch command sets its threads here: libtorch gets them, OpenBLAS
   // keeps one (its pool spun against libtorch's threads: training 2-4x slower).
