@@ -70,15 +70,10 @@ struct Canonical {
 // Decides the canonical frame of `n` sequences from up to 64 evenly spaced
 // ones (`sample(i, buffer)` gives sequence i's joints): `up` is
 // "auto|y|-y|z|-z", `units` "auto|m|cm|mm"; "auto" measures (units first,
-// then the up axis by a majority vote of DetectUpAxis on metres).
-// UsageError for another option value; InputError naming `source` when
-// "auto" cannot tell (give the value).
-Canonical DecideCanonical(const Skeleton& skeleton, int64_t n,
-                          const std::function<JointsView(int64_t, std::vector<float>*)>& sample,
-                          const std::string& up, const std::string& units, const std::string& source);// "auto" measures (units first, then the up axis by a majority vote of
-// DetectUpAxis on metres; y, "assumed", when no sampled sequence tells).
-// UsageError for another option value; InputError naming `source` when the
-// units cannot be told (give them).
+// then the up axis by a majority vote of DetectUpAxis on metres; y,
+// "assumed", when no sampled sequence tells). UsageError for another option
+// value; InputError naming `source` when the units cannot be told (give
+// them).
 Canonical DecideCanonical(const Skeleton& skeleton, int64_t n,
                           const std::function<JointsView(int64_t, std::vector<float>*)>& sample,
                           const std::string& up, const std::string& units, const std::string& source);
