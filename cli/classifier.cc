@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <torch/cuda.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -263,9 +264,20 @@ struct EvalCli {
 // The set to evaluate: a dataset's split (test part unless named), or NumPy
 // joints with their labels, whose numbers index the classifier's classes.
 MotionSet OpenEvalSet(const EvalCli& c, const ClassifierInfo& info) {
-  if (formats::DetectMotionFile(c.data) == formats::MotionFileKind::kDataset)
-    return MotionSet::Open({c.data, SplitOrAll(c.split, formats::SplitPart::kTest), c.labels,
-                            c.lengths, "--data", /*key=*/"", /*labels_optional=*/false});
+  if (formats::DetectMotionFile(c.data) == formats::MotionFileKind::kDataset) {
+    formats::SplitSelector split = SplitOrAll(c.split, formats::SplitPart::kTest);
+    if (!c.split_given && !split.name.empty()) {
+      // A file without splits (a generated set) is read whole unless a split
+      // is asked for by name.
+      const formats::DatasetReader reader(c.data);
+      const auto& meta = reader.metadata();
+      if (std::all_of(meta.begin(), meta.end(), [](const core::Sequence& s) { return s.splits.empty(); })) {
+        spdlog::info("{} has no splits (a generated set?): every sequence", c.data);
+        split = formats::SplitSelector{};
+      }
+    }
+    return MotionSet::Open({c.data, split, c.labels, c.lengths, "--data", /*key=*/"", /*labels_optional=*/false});
+  }
   if (c.split_given)
     throw core::UsageError("--split: " + c.data + " is NumPy, which has no splits");
   MotionSet set = MotionSet::Open(

@@ -88,6 +88,24 @@ TEST_F(ClassifierCommandsTest, EvalPrintsOneJsonObjectAndWritesTheConfusion) {
   EXPECT_TRUE(fs::exists(dir_->File("eval/per_class.png")));
 }
 
+TEST_F(ClassifierCommandsTest, AFileWithoutSplitsIsEvaluatedWholeUnlessASplitIsNamed) {
+  // A generated set carries no splits: the default test part means all of it.
+  core::Dataset d = TinyDataset(6, 40);
+  d.class_source_ids = {1, 2, 58};
+  for (auto& q : d.sequences) q.splits.clear();
+  const std::string path = dir_->File("nosplit.h5");
+  formats::WriteDataset(path, d);
+  const CommandResult r = RunDsag({"classifier", "eval", "--data", path, "--model", dir_->File("clf.pt"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["n"], static_cast<int>(d.sequences.size()));
+  EXPECT_NE(r.err.find("has no splits"), std::string::npos) << r.err;
+  // Naming one is still checked.
+  const CommandResult named = RunDsag({"classifier", "eval", "--data", path, "--split", "xsub:test", "--model",
+                                       dir_->File("clf.pt"), "--json"});
+  EXPECT_EQ(named.exit_code, 1);
+  EXPECT_NE(named.err.find("the file has no split"), std::string::npos) << named.err;
+}
+
 TEST_F(ClassifierCommandsTest, FeaturesAreDeterministicAndShapedNByC) {
   for (const char* name : {"f1.npy", "f2.npy"}) {
     const CommandResult r = RunDsag({"classifier", "features", "--data", data_, "--split", "all",
