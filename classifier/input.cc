@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <random>
 
 namespace dsag::classifier {
@@ -14,13 +15,33 @@ std::string InputTransform::Check() const {
     return "crop ratios must satisfy 0 < crop_min <= crop_max <= 1";
   if (!(crop_eval > 0 && crop_eval <= 1.0)) return "crop_eval must be in (0, 1]";
   if (!(rotation >= 0 && rotation <= M_PI)) return "rotation must be in [0, pi]";
-  if (face_front)
-    for (int j : facing_joints)
-      if (j < 0) return "face_front needs the skeleton's left_hip, right_hip, left_shoulder and right_shoulder";
-  if (hands_from_wrist && std::none_of(wrist_of.begin(), wrist_of.end(), [](int w) { return w >= 0; }))
+  if (face_front && !CanFaceFront())
+    return "face_front needs the skeleton's left_hip, right_hip, left_shoulder and right_shoulder";
+  if (hands_from_wrist && !CanHandsFromWrist())
     return "hands_from_wrist needs joints below a left_wrist or right_wrist";
   return "";
 }
+
+bool InputTransform::CanFaceFront() const {
+  return std::all_of(std::begin(facing_joints), std::end(facing_joints), [](int j) { return j >= 0; });
+}
+
+bool InputTransform::CanHandsFromWrist() const {
+  return std::any_of(wrist_of.begin(), wrist_of.end(), [](int w) { return w >= 0; });
+}
+
+namespace {
+
+// out = a · b, row-major 3x3 (out may not alias a or b).
+void Mul3(const double* a, const double* b, double* out) {
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      out[i * 3 + j] = 0;
+      for (int k = 0; k < 3; ++k) out[i * 3 + j] += a[i * 3 + k] * b[k * 3 + j];
+    }
+}
+
+}  // namespace
 
 InputTransform DefaultTransform(const core::Skeleton& skeleton, int window, int num_person) {
   InputTransform t;
@@ -126,25 +147,13 @@ void BuildSample(const JointsView& in, const InputTransform& tr, bool train, uin
     const double ry[9] = {cy, 0, -sy, 0, 1, 0, sy, 0, cy};
     const double rz[9] = {cz, sz, 0, -sz, cz, 0, 0, 0, 1};
     double ryx[9];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        ryx[i * 3 + j] = 0;
-        for (int k = 0; k < 3; ++k) ryx[i * 3 + j] += ry[i * 3 + k] * rx[k * 3 + j];
-      }
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        r[i * 3 + j] = 0;
-        for (int k = 0; k < 3; ++k) r[i * 3 + j] += rz[i * 3 + k] * ryx[k * 3 + j];
-      }
+    Mul3(ry, rx, ryx);
+    Mul3(rz, ryx, r);
   }
   if (tr.face_front) {
     double f[9], rf[9];
     FacingRotation(in, tr, f);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        rf[i * 3 + j] = 0;
-        for (int k = 0; k < 3; ++k) rf[i * 3 + j] += r[i * 3 + k] * f[k * 3 + j];
-      }
+    Mul3(r, f, rf);
     std::copy(rf, rf + 9, r);
   }
 

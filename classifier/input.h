@@ -54,6 +54,9 @@ struct InputTransform {
   // left_wrist / right_wrist, from the skeleton's parents).
   std::vector<int> wrist_of;
 
+  // Whether the skeleton has what each switch needs (the joints above).
+  bool CanFaceFront() const;
+  bool CanHandsFromWrist() const;
   std::string Check() const;
 };
 

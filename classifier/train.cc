@@ -182,15 +182,13 @@ TrainSummary TrainClassifier(const MotionSet& set, const TrainOptions& o, const 
   info.transform.hands_from_wrist = o.hands_from_wrist;
   // Both are on by default: a skeleton without the joints they need trains
   // without them, said here and recorded in the sidecar.
-  for (bool* on : {&info.transform.face_front, &info.transform.hands_from_wrist}) {
-    if (!*on) continue;
-    InputTransform alone = info.transform;
-    alone.face_front = on == &info.transform.face_front;
-    alone.hands_from_wrist = !alone.face_front;
-    if (const std::string why = alone.Check(); !why.empty()) {
-      spdlog::warn("classifier: {} ({}); training without it", why, info.skeleton.Id());
-      *on = false;
-    }
+  if (info.transform.face_front && !info.transform.CanFaceFront()) {
+    spdlog::warn("classifier: {} lacks a hip or shoulder joint; training without face_front", info.skeleton.Id());
+    info.transform.face_front = false;
+  }
+  if (info.transform.hands_from_wrist && !info.transform.CanHandsFromWrist()) {
+    spdlog::warn("classifier: {} has no joints below a wrist; training without hands_from_wrist", info.skeleton.Id());
+    info.transform.hands_from_wrist = false;
   }
   std::vector<int> class_of_label(count.size(), -1);
   for (size_t c = 0; c < count.size(); ++c) {
