@@ -33,6 +33,9 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(GIF REQUIRED)  # giflib: animated GIFs of render
 if(DSAG_WITH_TORCH)
   find_package(Torch REQUIRED)
+  # libtorch's intra-op threads are OpenMP's (AT_PARALLEL_OPENMP); code that
+  # calls ATen's inline parallel_for must be compiled with it (classifier/).
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
   # Data-parallel training (model/distributed.cc) needs c10d's Gloo headers;
   # Debian's libtorch is built with libgloo-dev. Without them dsag trains in
   # one process and refuses a launcher's WORLD_SIZE > 1.

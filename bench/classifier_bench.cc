@@ -70,13 +70,21 @@ int main(int argc, char** argv) {
   const torch::Tensor x = torch::randn({batch, 3, spec.window, s.num_joints(), spec.num_person});
   const torch::Tensor y = torch::randint(0, classes, {batch}, torch::kInt64);
   torch::optim::SGD opt(model->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9).nesterov(true));
+  double phase[3] = {0, 0, 0};  // forward, backward, optimiser step (train)
   const auto step = [&] {
     if (train) {
       model->train();
+      const auto t0 = std::chrono::steady_clock::now();
       opt.zero_grad();
       torch::Tensor loss = torch::nn::functional::cross_entropy(model->Forward(x).logits, y);
+      const auto t1 = std::chrono::steady_clock::now();
       loss.backward();
+      const auto t2 = std::chrono::steady_clock::now();
       opt.step();
+      const auto t3 = std::chrono::steady_clock::now();
+      phase[0] += std::chrono::duration<double>(t1 - t0).count();
+      phase[1] += std::chrono::duration<double>(t2 - t1).count();
+      phase[2] += std::chrono::duration<double>(t3 - t2).count();
     } else {
       torch::InferenceMode guard;
       model->eval();
@@ -89,6 +97,7 @@ int main(int argc, char** argv) {
     step();
   }
   int64_t n = 0;
+  phase[0] = phase[1] = phase[2] = 0;
   const auto t0 = std::chrono::steady_clock::now();
   double dt = 0;
   while (dt < seconds) {
@@ -97,7 +106,13 @@ int main(int argc, char** argv) {
     dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   std::printf("{\"impl\": \"dsag\", \"arch\": \"%s\", \"topology\": \"%s\", \"mode\": \"%s\", \"batch\": %d, "
-              "\"threads\": %d, \"sequences_per_s\": %.2f}\n",
+              "\"threads\": %d, \"sequences_per_s\": %.2f",
               arch.c_str(), topology.c_str(), train ? "train" : "features", batch, threads, n / dt);
+  if (train) {
+    const double steps = static_cast<double>(n / batch);
+    std::printf(", \"ms_forward\": %.2f, \"ms_backward\": %.2f, \"ms_step\": %.2f", 1e3 * phase[0] / steps,
+                1e3 * phase[1] / steps, 1e3 * phase[2] / steps);
+  }
+  std::printf("}\n");
   return 0;
 }

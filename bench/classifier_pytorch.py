@@ -38,12 +38,23 @@ y = torch.randint(0, 120, (batch,))
 opt = torch.optim.SGD(model.parameters(), lr=0.01, momentum=0.9, nesterov=True)
 
 
+phase = [0.0, 0.0, 0.0]  # forward, backward, optimiser step (train)
+
+
 def step():
     if train:
         model.train()
+        t0 = time.perf_counter()
         opt.zero_grad()
-        torch.nn.functional.cross_entropy(model(x), y).backward()
+        loss = torch.nn.functional.cross_entropy(model(x), y)
+        t1 = time.perf_counter()
+        loss.backward()
+        t2 = time.perf_counter()
         opt.step()
+        t3 = time.perf_counter()
+        phase[0] += t1 - t0
+        phase[1] += t2 - t1
+        phase[2] += t3 - t2
     else:
         model.eval()
         with torch.inference_mode():
@@ -51,10 +62,15 @@ def step():
 
 
 step()
+phase = [0.0, 0.0, 0.0]
 n, t0 = 0, time.time()
 while time.time() - t0 < seconds:
     step()
     n += batch
-print(json.dumps({'impl': 'pytorch', 'arch': arch, 'topology': topo, 'mode': 'train' if train else 'features',
-                  'batch': batch, 'threads': threads, 'sequences_per_s': round(n / (time.time() - t0), 2),
-                  'malloc_tuned': 'MALLOC_MMAP_THRESHOLD_' in os.environ}))
+result = {'impl': 'pytorch', 'arch': arch, 'topology': topo, 'mode': 'train' if train else 'features',
+          'batch': batch, 'threads': threads, 'sequences_per_s': round(n / (time.time() - t0), 2),
+          'malloc_tuned': 'MALLOC_MMAP_THRESHOLD_' in os.environ}
+if train:
+    steps = n / batch
+    result.update({'ms_' + k: round(1e3 * v / steps, 2) for k, v in zip(('forward', 'backward', 'step'), phase)})
+print(json.dumps(result))

@@ -8,6 +8,9 @@ if(DSAG_WITH_TORCH)
     DEPS dsag_classifier_base dsag_core dsag_formats TBB::tbb nlohmann_json::nlohmann_json
          ${TORCH_LIBRARIES})
   target_precompile_headers(dsag_classifier PRIVATE <torch/torch.h>)
+  # ATen's parallel_for is inline OpenMP: without -fopenmp here the fused
+  # kernels' ranges run on one thread (classifier/parallel.h refuses that).
+  target_link_libraries(dsag_classifier PRIVATE OpenMP::OpenMP_CXX)
   # The fused GRU's gate loop (a2m_gru.cc) vectorises at -O3 with
   # -fno-trapping-math (its clamps are selects then; results are unchanged).
   set_source_files_properties(a2m_gru.cc PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")

@@ -1,6 +1,6 @@
 #include "classifier/a2m_gru.h"
 
-#include <ATen/Parallel.h>
+#include "classifier/parallel.h"
 #include <cblas.h>
 
 #include <algorithm>
@@ -108,16 +108,20 @@ torch::Tensor A2mGruImpl::InitialHidden(const torch::Tensor& x) const {
   const int64_t row = c.numel() / std::max<int64_t>(n, 1);
   const auto* bytes = static_cast<const unsigned char*>(c.data_ptr());
   float* h = h0.data_ptr<float>();
-  for (int64_t i = 0; i < n; ++i) {
-    // FNV-1a over the sequence's input bytes: the same input, the same h0.
-    uint64_t key = 0xcbf29ce484222325ull;
-    const unsigned char* b = bytes + static_cast<size_t>(i) * row * sizeof(float);
-    for (size_t k = 0; k < static_cast<size_t>(row) * sizeof(float); ++k) key = (key ^ b[k]) * 0x100000001b3ull;
-    std::mt19937_64 rng(key);
-    std::normal_distribution<float> normal(0.0f, 1.0f);
-    for (int l = 0; l < layers; ++l)
-      for (int j = 0; j < hidden; ++j) h[(static_cast<size_t>(l) * n + i) * hidden + j] = normal(rng);
-  }
+  // Each sequence's state depends on its own input alone, so they are drawn
+  // on libtorch's threads.
+  at::parallel_for(0, n, 1, [&](int64_t lo, int64_t hi) {
+    for (int64_t i = lo; i < hi; ++i) {
+      // FNV-1a over the sequence's input bytes: the same input, the same h0.
+      uint64_t key = 0xcbf29ce484222325ull;
+      const unsigned char* b = bytes + static_cast<size_t>(i) * row * sizeof(float);
+      for (size_t k = 0; k < static_cast<size_t>(row) * sizeof(float); ++k) key = (key ^ b[k]) * 0x100000001b3ull;
+      std::mt19937_64 rng(key);
+      std::normal_distribution<float> normal(0.0f, 1.0f);
+      for (int l = 0; l < layers; ++l)
+        for (int j = 0; j < hidden; ++j) h[(static_cast<size_t>(l) * n + i) * hidden + j] = normal(rng);
+    }
+  });
   return h0;
 }
 
@@ -162,24 +166,30 @@ torch::Tensor A2mGruImpl::FusedLastState(const torch::Tensor& x, const torch::Te
   const float* hs = h_in.data_ptr<float>();
   float* out = last.data_ptr<float>();
   const core::SingleThreadedBlas single_threaded_blas;
-  // The sequences are independent: spread them over libtorch's threads.
-  at::parallel_for(0, n, 1, [&](int64_t lo, int64_t hi) {
-    const int m = static_cast<int>(hi - lo), g = 3 * hidden;
-    std::vector<float> a(static_cast<size_t>(m) * t * hidden), b(static_cast<size_t>(m) * t * hidden);
-    std::vector<float> gi(static_cast<size_t>(m) * t * g), gh(static_cast<size_t>(m) * g), h(static_cast<size_t>(m) * hidden);
-    const float* input = xs + static_cast<size_t>(lo) * t * in0;
-    int width = in0;
-    for (int l = 0; l < layers; ++l) {
-      for (int i = 0; i < m; ++i)
-        std::memcpy(h.data() + static_cast<size_t>(i) * hidden, hs + (static_cast<size_t>(l) * n + lo + i) * hidden,
-                    hidden * sizeof(float));
-      float* y = (l % 2 == 0) ? b.data() : a.data();
-      GruLayer(input, m, static_cast<int>(t), width, hidden, w_ih[l].data_ptr<float>(), w_hh[l].data_ptr<float>(),
-               b_ih[l].data_ptr<float>(), b_hh[l].data_ptr<float>(), h.data(), y, gi.data(), gh.data());
-      input = y;
-      width = hidden;
+  // The sequences are independent: spread them over libtorch's threads, in
+  // groups of a fixed size, so that every product has the same shape (and
+  // rounds the same) whatever the thread count.
+  constexpr int64_t kGroup = 8;
+  at::parallel_for(0, (n + kGroup - 1) / kGroup, 1, [&](int64_t first, int64_t end) {
+    for (int64_t group = first; group < end; ++group) {
+      const int64_t lo = group * kGroup, hi = std::min(n, lo + kGroup);
+      const int m = static_cast<int>(hi - lo), g = 3 * hidden;
+      std::vector<float> a(static_cast<size_t>(m) * t * hidden), b(static_cast<size_t>(m) * t * hidden);
+      std::vector<float> gi(static_cast<size_t>(m) * t * g), gh(static_cast<size_t>(m) * g), h(static_cast<size_t>(m) * hidden);
+      const float* input = xs + static_cast<size_t>(lo) * t * in0;
+      int width = in0;
+      for (int l = 0; l < layers; ++l) {
+        for (int i = 0; i < m; ++i)
+          std::memcpy(h.data() + static_cast<size_t>(i) * hidden, hs + (static_cast<size_t>(l) * n + lo + i) * hidden,
+                      hidden * sizeof(float));
+        float* y = (l % 2 == 0) ? b.data() : a.data();
+        GruLayer(input, m, static_cast<int>(t), width, hidden, w_ih[l].data_ptr<float>(), w_hh[l].data_ptr<float>(),
+                 b_ih[l].data_ptr<float>(), b_hh[l].data_ptr<float>(), h.data(), y, gi.data(), gh.data());
+        input = y;
+        width = hidden;
+      }
+      std::memcpy(out + static_cast<size_t>(lo) * hidden, h.data(), static_cast<size_t>(m) * hidden * sizeof(float));
     }
-    std::memcpy(out + static_cast<size_t>(lo) * hidden, h.data(), static_cast<size_t>(m) * hidden * sizeof(float));
   });
   return last;
 }

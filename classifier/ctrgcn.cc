@@ -1,6 +1,6 @@
 #include "classifier/ctrgcn.h"
 
-#include <ATen/Parallel.h>
+#include "classifier/parallel.h"
 #include <cblas.h>
 
 #include <cmath>
@@ -35,6 +35,57 @@ torch::Tensor FoldedConv(const nn::Conv2dImpl& conv, nn::BatchNorm2dImpl& bn, co
   return torch::conv2d(x, weight, bias, o.stride(), c10::get<torch::ExpandingArray<2>>(o.padding()),
                        o.dilation());
 }
+
+// c[i] = op(a[i]) · op(b[i]) for i < batch, row-major, each product one
+// single-threaded sgemm, the products spread over ATen's threads. ATen's CPU
+// bmm without MKL multiplies the batch one matrix after another on one
+// thread; CTR-GC's (T × V)·(V × V) products are small, many and independent.
+// Every product has the same shape whatever the thread count, so the sums
+// round the same on one thread or many.
+void BatchedSgemm(CBLAS_TRANSPOSE ta, CBLAS_TRANSPOSE tb, int64_t batch, int m, int n, int k, const float* a,
+                  int lda, int64_t a_step, const float* b, int ldb, int64_t b_step, float* c) {
+  const core::SingleThreadedBlas single_threaded_blas;
+  at::parallel_for(0, batch, 1, [&](int64_t lo, int64_t hi) {
+    for (int64_t i = lo; i < hi; ++i)
+      cblas_sgemm(CblasRowMajor, ta, tb, m, n, k, 1.0f, a + i * a_step, lda, b + i * b_step, ldb, 0.0f,
+                  c + i * static_cast<int64_t>(m) * n, n);
+  });
+}
+
+// CTR-GC's einsum('ncuv,nctv->nctu') in training: y = x · rᵀ per (n, c), x
+// (N, C, T, V), r (N, C, U, V), with its two backward products batched the
+// same way (∂x = ∂y · r, ∂r = ∂yᵀ · x).
+class RelationProduct : public torch::autograd::Function<RelationProduct> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& r) {
+    const torch::Tensor xc = x.contiguous(), rc = r.contiguous();
+    ctx->save_for_backward({xc, rc});
+    const int64_t t = x.size(2), v = x.size(3), u = r.size(2), batch = x.size(0) * x.size(1);
+    torch::Tensor y = torch::empty({x.size(0), x.size(1), t, u}, x.options());
+    BatchedSgemm(CblasNoTrans, CblasTrans, batch, static_cast<int>(t), static_cast<int>(u), static_cast<int>(v),
+                 xc.data_ptr<float>(), static_cast<int>(v), t * v, rc.data_ptr<float>(), static_cast<int>(v), u * v,
+                 y.data_ptr<float>());
+    return y;
+  }
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &x = saved[0], &r = saved[1];
+    const torch::Tensor g = grads[0].contiguous();
+    const int64_t t = x.size(2), v = x.size(3), u = r.size(2), batch = x.size(0) * x.size(1);
+    torch::Tensor gx = torch::empty_like(x), gr = torch::empty_like(r);
+    // ∂x (T × V) = ∂y (T × U) · r (U × V); ∂r (U × V) = ∂yᵀ (U × T) · x (T × V).
+    BatchedSgemm(CblasNoTrans, CblasNoTrans, batch, static_cast<int>(t), static_cast<int>(v), static_cast<int>(u),
+                 g.data_ptr<float>(), static_cast<int>(u), t * u, r.data_ptr<float>(), static_cast<int>(v), u * v,
+                 gx.data_ptr<float>());
+    BatchedSgemm(CblasTrans, CblasNoTrans, batch, static_cast<int>(u), static_cast<int>(v), static_cast<int>(t),
+                 g.data_ptr<float>(), static_cast<int>(u), t * u, x.data_ptr<float>(), static_cast<int>(v), t * v,
+                 gr.data_ptr<float>());
+    return {gx, gr};
+  }
+};
+
 
 // CTR-GC's product without its (N, O, V, V) relation tensor in memory:
 // y[n·O + o] (+)= x[n·O + o] · M[n, o]ᵀ, x (N·O, T, V), y (N·O, T, V), with
@@ -183,7 +234,7 @@ class CtrgcImpl : public nn::Module {
     torch::Tensor rel = torch::tanh(x1.unsqueeze(-1) - x2.unsqueeze(-2));  // (N, R, V, V)
     rel = conv4(rel) * alpha + a.unsqueeze(0).unsqueeze(0);               // (N, O, U, V)
     // einsum('ncuv,nctv->nctu'): for each (n, c), x3[t, v] · rel[u, v]ᵀ.
-    return torch::matmul(x3, rel.transpose(-1, -2));
+    return RelationMatmul(x3, rel);
   }
   nn::Conv2d conv1{nullptr}, conv2{nullptr}, conv3{nullptr}, conv4{nullptr};
 };
@@ -317,6 +368,13 @@ class TcnGcnUnitImpl : public nn::Module {
 TORCH_MODULE(TcnGcnUnit);
 
 }  // namespace
+
+torch::Tensor RelationMatmul(const torch::Tensor& x, const torch::Tensor& r) {
+  if (x.is_cpu() && r.is_cpu() && x.scalar_type() == torch::kFloat32 && r.scalar_type() == torch::kFloat32 &&
+      x.dim() == 4 && r.dim() == 4 && x.size(0) == r.size(0) && x.size(1) == r.size(1) && x.size(3) == r.size(3))
+    return RelationProduct::apply(x, r);
+  return torch::matmul(x, r.transpose(-1, -2));
+}
 
 CtrGcnImpl::CtrGcnImpl(const ArchSpec& spec, int num_class, int num_point,
                        const std::vector<float>& graph)

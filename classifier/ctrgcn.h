@@ -39,5 +39,12 @@ TORCH_MODULE(CtrGcn);
 // fc ~ N(0, 2/num_class)), drawn from libtorch's generator: seed it first.
 void InitLikeReference(CtrGcnImpl& model);
 
+// CTR-GC's product einsum('ncuv,nctv->nctu'), x · rᵀ over the last two
+// dimensions of x (N, C, T, V) and r (N, C, U, V), with autograd. Float CPU
+// tensors take one sgemm per (n, c) on ATen's threads, forward and backward
+// (ATen's CPU bmm without MKL runs the batch on one thread); others take
+// torch::matmul.
+torch::Tensor RelationMatmul(const torch::Tensor& x, const torch::Tensor& r);
+
 
 }  // namespace dsag::classifier

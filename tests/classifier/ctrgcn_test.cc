@@ -93,7 +93,16 @@ TEST(CtrGcnTest, FastEvalPathEqualsTheReferenceOrder) {
     SetFastEval(false);
     const Output ref = m->Forward(x);
     SetFastEval(true);
+    // The fused relation products split their work over ATen's threads
+    // (classifier/parallel.h). One thread and two agree to float rounding:
+    // libtorch's own convolutions round differently per thread count (its
+    // reference order differs by about 1e-7 relative too).
+    const int threads = at::get_num_threads();
+    at::set_num_threads(1);
+    const Output one = m->Forward(x);
+    at::set_num_threads(2);
     const Output fast = m->Forward(x);
+    at::set_num_threads(threads);
     EXPECT_LT((ref.logits - fast.logits).abs().max().item<double>(),
               1e-4 * (1 + ref.logits.abs().max().item<double>()))
         << spec.arch;
@@ -101,6 +110,32 @@ TEST(CtrGcnTest, FastEvalPathEqualsTheReferenceOrder) {
               1e-4 * (1 + ref.features.abs().max().item<double>()));
     EXPECT_EQ(fast.features.size(1), spec.channels.back());
   }
+}
+
+TEST(CtrGcnTest, RelationProductAndItsGradientsEqualMatmulsOnAnyThreadCount) {
+  torch::manual_seed(5);
+  const torch::Tensor x0 = torch::randn({3, 5, 7, 6});
+  // r not contiguous, as the training path may hand it over.
+  const torch::Tensor r0 = torch::randn({3, 5, 6, 4}).transpose(-1, -2);
+  const torch::Tensor w = torch::randn({3, 5, 7, 4});
+  const auto run = [&](bool ours, int threads) {
+    const int before = at::get_num_threads();
+    at::set_num_threads(threads);
+    const torch::Tensor x = x0.clone().requires_grad_(true), r = r0.detach().requires_grad_(true);
+    const torch::Tensor y = ours ? RelationMatmul(x, r) : torch::matmul(x, r.transpose(-1, -2));
+    (y * w).sum().backward();
+    at::set_num_threads(before);
+    return std::vector<torch::Tensor>{y.detach(), x.grad(), r.grad()};
+  };
+  const auto reference = run(false, 1), one = run(true, 1), two = run(true, 2);
+  ASSERT_EQ(one[0].sizes(), reference[0].sizes());
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_LT((one[i] - reference[i]).abs().max().item<double>(), 1e-5) << i;
+    EXPECT_TRUE(torch::equal(one[i], two[i])) << i;
+  }
+  // Other dtypes go through torch::matmul.
+  const torch::Tensor xd = x0.to(torch::kFloat64), rd = r0.to(torch::kFloat64);
+  EXPECT_TRUE(torch::allclose(RelationMatmul(xd, rd), torch::matmul(xd, rd.transpose(-1, -2))));
 }
 
 TEST(CheckpointTest, SavesAndLoadsWeightsAndSidecar) {

@@ -160,11 +160,20 @@ TEST(ClassifierInteropTest, A2mGruFusedEvalEqualsLibtorchsGru) {
   m->eval();
   // Ordinary inputs, and inputs 30 times larger that saturate every gate.
   for (double scale : {0.5, 30.0}) {
-    const torch::Tensor x = torch::randn({5, 3, 60, 24, 1}) * scale;
+    const torch::Tensor x = torch::randn({19, 3, 60, 24, 1}) * scale;
     Output fused, reference;
     {
       torch::InferenceMode g;
+      // The sequences are spread over ATen's threads in groups of 8 (19: two
+      // groups on one thread, one on the other); one thread gives the same
+      // features, bit for bit.
+      const int threads = at::get_num_threads();
+      at::set_num_threads(1);
+      const Output one = m->Forward(x);
+      at::set_num_threads(2);
       fused = m->Forward(x);
+      at::set_num_threads(threads);
+      EXPECT_TRUE(torch::equal(one.features, fused.features)) << scale;
       SetFastEval(false);
       reference = m->Forward(x);
       SetFastEval(true);
