@@ -32,9 +32,14 @@ class A2mGruImpl : public NetworkImpl {
   torch::Tensor InitialHidden(const torch::Tensor& x) const;
 
  private:
+  // With autograd (training; FastEvalEnabled, float on the CPU), FusedGru in
+  // a2m_gru.cc: the GRU with its backward through time written out.
   // Eval without autograd (FastEvalEnabled): the GRU's last state (N, hidden)
   // by GruLayer in a2m_gru.cc, the same function as nn::GRU to float rounding.
   torch::Tensor FusedLastState(const torch::Tensor& x, const torch::Tensor& h0);
+  // nn::GRU's parameters in its order: weight_ih, weight_hh, bias_ih,
+  // bias_hh of each layer.
+  std::vector<torch::Tensor> GruWeights() const;
 
   torch::nn::GRU recurrent_{nullptr};
   torch::nn::Linear linear1_{nullptr}, linear2_{nullptr};

@@ -53,10 +53,12 @@ class NetworkImpl : public torch::nn::Module {
 
 using Network = std::shared_ptr<NetworkImpl>;
 
-// Whether eval-mode forward passes take each network's fast path (the
-// default; the same function to float rounding: CTR-GCN reordered and
-// batch-norm-folded, a2m-gru's fused GRU) or libtorch's modules in the
-// reference's op order (for tests and benchmarks).
+// Whether forward passes take each network's fast path (the default; the
+// same function to float rounding: in eval mode CTR-GCN reordered and
+// batch-norm-folded and a2m-gru's fused GRU; in training a2m-gru's GRU with
+// its backward written out) or libtorch's modules in the reference's op
+// order (for tests and benchmarks). CTR-GC's training product
+// (RelationMatmul) is dsag's either way.
 void SetFastEval(bool enabled);
 bool FastEvalEnabled();
 

@@ -183,6 +183,38 @@ TEST(ClassifierInteropTest, A2mGruFusedEvalEqualsLibtorchsGru) {
   }
 }
 
+TEST(ClassifierInteropTest, A2mGruFusedTrainingGradientsEqualLibtorchsGru) {
+  torch::manual_seed(6);
+  const Network m = MakeNetwork(A2mInfo("randn"));
+  m->train();
+  // 19 sequences: groups of 8, 8 and 3 over the threads; short clips so that
+  // the gradient reaches the first frames.
+  for (double scale : {0.5, 3.0}) {
+    const torch::Tensor x = (torch::randn({19, 3, 12, 24, 1}) * scale).requires_grad_(true);
+    const torch::Tensor y = torch::randint(0, 12, {19}, torch::kInt64);
+    const auto run = [&](bool fused, int threads) {
+      const int before = at::get_num_threads();
+      at::set_num_threads(threads);
+      SetFastEval(fused);
+      for (auto& p : m->parameters()) p.mutable_grad() = torch::Tensor();
+      x.mutable_grad() = torch::Tensor();
+      const Output out = m->Forward(x);
+      torch::nn::functional::cross_entropy(out.logits, y).backward();
+      SetFastEval(true);
+      at::set_num_threads(before);
+      std::vector<torch::Tensor> got = {out.logits.detach(), x.grad().clone()};
+      for (const torch::Tensor& p : m->parameters()) got.push_back(p.grad().clone());
+      return got;
+    };
+    const auto reference = run(false, 1), one = run(true, 1), two = run(true, 2);
+    ASSERT_EQ(one.size(), reference.size());
+    for (size_t i = 0; i < one.size(); ++i) {
+      EXPECT_LE(RelativeError(one[i], reference[i]), 1e-4) << scale << " tensor " << i;
+      EXPECT_TRUE(torch::equal(one[i], two[i])) << scale << " tensor " << i;
+    }
+  }
+}
+
 TEST(ClassifierInteropTest, A2mGruWeightsGoBothWaysWithPyTorch) {
   if (!HaveTorch()) GTEST_SKIP() << DSAG_PYTHON << " lacks torch";
   testing::TempDir dir;
