@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <numeric>
 #include <optional>
 
 #include "classifier/checkpoint.h"
@@ -203,7 +204,7 @@ int Train(const TrainCli& c) {
 
 // ---------------------------------------------------------------- generate
 struct GenerateCli {
-  std::string checkpoint, out, like, split = "xsub:test";
+  std::string checkpoint, out, like, split = "xsub:test", lengths = "decoder";
   std::vector<std::string> classes;
   int per_class = 0, batch_size = 100, replications = 1;
   int64_t seed = 0;
@@ -220,6 +221,8 @@ int Generate(const GenerateCli& c) {
   const OutputGuard guard({{c.out, "--out"}}, {{c.checkpoint, "--checkpoint"}, {c.like, "--like"}});
   if ((c.per_class > 0) == !c.like.empty())
     throw core::UsageError("give one of --per-class N or --like DATASET (with --split)");
+  if (c.lengths == "like" && c.like.empty())
+    throw core::UsageError("--lengths like takes each length from --like DATASET's split; give --like");
   const model::LoadedGenerator g = model::LoadGenerator(c.checkpoint);
   const auto& info = g.info;
   const int C = static_cast<int>(info.class_names.size());
@@ -231,7 +234,7 @@ int Generate(const GenerateCli& c) {
       if (info.class_names[k] == want || std::to_string(info.class_source_ids[k]) == want) chosen[k] = found = true;
     if (!found) throw core::UsageError("--classes " + want + ": not a class (name or source id) of " + c.checkpoint);
   }
-  std::vector<int> labels;
+  std::vector<int> labels, lengths;  // lengths: with --lengths like, one per label
   if (c.per_class > 0) {
     if (c.per_class > 1000000) throw core::UsageError("--per-class must be at most 1000000");
     for (int k = 0; k < C; ++k)
@@ -250,9 +253,22 @@ int Generate(const GenerateCli& c) {
       if (k < 0)
         throw core::InputError(c.like, "/classes",
                                "class '" + reader.class_names()[l] + "' is not a class of the generator " + c.checkpoint);
-      if (chosen[k]) labels.push_back(k);
+      if (chosen[k]) {
+        labels.push_back(k);
+        lengths.push_back(static_cast<int>(reader.metadata()[i].num_frames));
+      }
     }
-    std::stable_sort(labels.begin(), labels.end());
+    // By class, each class's lengths in the split's order.
+    std::vector<size_t> order(labels.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return labels[a] < labels[b]; });
+    std::vector<int> sorted_labels, sorted_frames;
+    for (size_t i : order) {
+      sorted_labels.push_back(labels[i]);
+      sorted_frames.push_back(lengths[i]);
+    }
+    labels = std::move(sorted_labels);
+    lengths = c.lengths == "like" ? std::move(sorted_frames) : std::vector<int>{};
   }
   if (labels.empty()) throw core::UsageError("nothing to generate (no class chosen)");
   if (static_cast<int64_t>(labels.size()) * c.replications > 100000000)
@@ -268,6 +284,7 @@ int Generate(const GenerateCli& c) {
   for (int r = 0; r < c.replications; ++r) {
     model::GenerateRequest req;
     req.labels = labels;
+    req.frames = lengths;
     req.seed = ReplicationSeed(static_cast<uint64_t>(c.seed), r);
     req.batch_size = c.batch_size;
     std::vector<core::Sequence> part = model::Generate(g, req);
@@ -282,7 +299,8 @@ int Generate(const GenerateCli& c) {
   const std::string cfg = fmt::format("checkpoint: {}\nseed: {}\nreplications: {}\nsequences: {}\n{}", c.checkpoint,
                                       c.seed, c.replications, ds.sequences.size(),
                                       c.like.empty() ? fmt::format("per_class: {}\n", c.per_class)
-                                                     : fmt::format("like: {}\nsplit: {}\n", c.like, c.split));
+                                                     : fmt::format("like: {}\nsplit: {}\nlengths: {}\n", c.like,
+                                                                   c.split, c.lengths));
   ds.provenance = core::MakeProvenance("generated", "dsag generate --checkpoint " + c.checkpoint, cfg);
   formats::WriteDataset(c.out, ds);
   int64_t frames = 0;
@@ -364,6 +382,11 @@ int RunGenerate(int argc, char** argv) {
   app.add_option("--per-class", c.per_class, "Sequences per class (default: none; give it or --like)")->default_str("");
   app.add_option("--like", c.like, "Dataset whose split part's class counts to match");
   app.add_option("--split", c.split, "With --like: xsub:test | xset:test | NAME[:part]")->capture_default_str();
+  app.add_option("--lengths", c.lengths,
+                 "decoder: each length from the generator's duration curve; like: the length of its "
+                 "counterpart in --like's split (as ACTOR and MDM score)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"decoder", "like"}));
   app.add_option("--classes", c.classes, "Only these classes (names or source ids)")->delimiter(',');
   app.add_option("--seed", c.seed, "Seed")->capture_default_str()->check(WholeAtLeast(0));
   app.add_option("--replications", c.replications,

@@ -547,6 +547,10 @@ std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateReq
   std::vector<core::Sequence> out;
   out.reserve(r.labels.size());
   const core::ResampleOptions up = core::ResampleOptions::DsagUpsampling();
+  if (!r.frames.empty() && r.frames.size() != r.labels.size())
+    throw std::invalid_argument("Generate: frames must be empty or one per label");
+  for (int f : r.frames)
+    if (f < 1) throw core::UsageError("a requested length below one frame");
   for (size_t lo = 0; lo < r.labels.size(); lo += r.batch_size) {
     const size_t hi = std::min(r.labels.size(), lo + static_cast<size_t>(r.batch_size));
     const int64_t B = static_cast<int64_t>(hi - lo);
@@ -575,7 +579,15 @@ std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateReq
     const torch::Tensor root = o.root.defined() ? o.root.contiguous() : torch::zeros({B, T, 3 * P});
     for (int64_t k = 0; k < B; ++k) {
       const int label = static_cast<int>(labels[k]);
-      const int L = LengthFromCurve(dur[k].data_ptr<float>(), T, c.duration_threshold);
+      // Steps decoded, and frames after resampling (length · stride, or the
+      // requested length).
+      int L = LengthFromCurve(dur[k].data_ptr<float>(), T, c.duration_threshold);
+      int64_t frames = static_cast<int64_t>(L) * c.stride;
+      if (!r.frames.empty()) {
+        const int want = r.frames[lo + k];
+        L = std::min(T, (want + c.stride - 1) / c.stride);
+        frames = std::min<int64_t>(want, static_cast<int64_t>(T) * c.stride);
+      }
       core::Sequence q;
       q.name = fmt::format("gen{:06d}_c{:03d}", lo + k, info.class_source_ids[label] >= 0 ? info.class_source_ids[label] : label);
       q.label = label;
@@ -599,7 +611,7 @@ std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateReq
         a.valid.assign(L, 1);
         q.actors.push_back(std::move(a));
       }
-      if (c.stride > 1) q = core::ResampleSequence(q, J, static_cast<int64_t>(L) * c.stride, up);
+      if (frames != L) q = core::ResampleSequence(q, J, frames, up);
       for (auto& a : q.actors) {
         a.valid.assign(q.num_frames, 1);
         core::ForwardKinematicsSixd(info.skeleton.parents, q.num_frames, a.rotations_6d.data(),

@@ -122,13 +122,19 @@ TrainResult TrainGenerator(const TrainRequest& request,
 
 struct GenerateRequest {
   std::vector<int> labels;  // one entry per sequence to generate (generator class index)
+  // Empty: each length from the duration curve. Otherwise one per label, in
+  // the dataset's frames: the sequence is decoded over ceil(frames / stride)
+  // steps (at most the config's frames) and resampled to that many frames
+  // (at most frames · stride), the duration curve unused.
+  std::vector<int> frames;
   uint64_t seed = 0;
   int batch_size = 100;
 };
 
 // Samples one sequence per label: a latent code from the prior, a training
 // sequence's viewpoint and starting root position (the data's frame: the
-// trajectory is decoded relative to it), decoding; the length from the duration curve;
+// trajectory is decoded relative to it), decoding; the length from the
+// duration curve or request.frames;
 // bicubic resampling from steps back to the dataset's frame rate
 // (length · stride frames); FK with the stored rest skeleton. The same seed
 // gives the same sequences. Names are "gen<index>_<class source id>".

@@ -4,9 +4,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "formats/dataset.h"
+#include "formats/split.h"
 #include "formats/torch_state_dict.h"
 #include "tests/cli/run_dsag.h"
 #include "tests/cli/tiny_dataset.h"
@@ -89,6 +91,48 @@ TEST_F(GeneratorCommands, TrainWritesTheRunFolder) {
                "batch_size=8", "--out", dir_->File("run2"), "--resume", "-q"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("another config"), std::string::npos) << r.err;
+}
+
+TEST_F(GeneratorCommands, LengthsLikeGiveEachSequenceItsCounterpartsLength) {
+  // The test split's lengths, by class in the split's order (what --like
+  // generates: one sequence per real one, sorted by class).
+  const core::Dataset real = formats::ReadDataset(data_);
+  const formats::SplitSelector s = formats::ParseSplit("xsub:test");
+  std::vector<std::pair<int, int>> want;  // (label, frames)
+  for (int64_t i : formats::SelectSplit(real.sequences, s.name, s.part, data_))
+    want.emplace_back(real.sequences[i].label, real.sequences[i].num_frames);
+  std::stable_sort(want.begin(), want.end(), [](auto& a, auto& b) { return a.first < b.first; });
+  const std::string gen = dir_->File("like_lengths.h5");
+  auto r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", gen, "--like", data_,
+                    "--split", "xsub:test", "--lengths", "like", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const core::Dataset g = formats::ReadDataset(gen);
+  ASSERT_EQ(g.sequences.size(), want.size());
+  std::set<int> lengths;
+  for (size_t k = 0; k < want.size(); ++k) {
+    EXPECT_EQ(g.sequences[k].label, want[k].first) << k;
+    EXPECT_EQ(g.sequences[k].num_frames, want[k].second) << k;
+    EXPECT_EQ(g.sequences[k].actors[0].joints.size(), static_cast<size_t>(want[k].second) * 52 * 3) << k;
+    lengths.insert(want[k].second);
+  }
+  EXPECT_GE(lengths.size(), 2u);  // the split's lengths differ, so the copy is not a coincidence
+  EXPECT_TRUE(formats::ValidateDataset(gen).ok);
+  std::string out;
+  ASSERT_EQ(RunShell("'" DSAG_PYTHON "' -c \"import h5py; f = h5py.File('" + gen +
+                         "', 'r'); print('lengths: like' in f.attrs['config'])\"",
+                     &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("True"), std::string::npos) << out;
+  // Without --like there is nothing to copy; an unknown policy is refused.
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("x.h5"), "--per-class",
+               "1", "--lengths", "like"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("--like"), std::string::npos) << r.err;
+  r = RunDsag({"generate", "--checkpoint", dir_->File("run/last.pt"), "--out", dir_->File("x.h5"), "--like", data_,
+               "--lengths", "real"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_FALSE(fs::exists(dir_->File("x.h5")));
 }
 
 TEST_F(GeneratorCommands, GenerateWritesAGeneratedSetThatScores) {
