@@ -126,6 +126,7 @@ void Parity(const std::string& config_name, int classes) {
   DsagConfig c = Builtin(config_name);
   if (c.components == 0) c.components = classes;
   c.component_choice = "uniform";  // the release's KL: the mixture over every component
+  c.weight_kl = 0.1;               // the release's loss weights (the restatement's)
   const DsagShape s = ShapeOf(c, classes);
   const core::Skeleton sk = core::MakeSkeleton(core::Topology::kSmplh52);
   testing::TempDir dir;
