@@ -129,6 +129,33 @@ void GruLayer(const float* x, int n, int t, int in, int hidden, const float* w_i
 // count.
 constexpr int64_t kGroup = 8;
 
+// Every layer of the GRU over x (N, T, In) batch-major from h0 (L, N, H),
+// the weights nn::GRU's (w_ih, w_hh, b_ih, b_hh per layer, contiguous):
+// ys (L, N, T, H) receives every state, `saved` (L, N, T, 4, H) what Gates
+// saves or is null. The sequences go to ATen's threads in groups of kGroup.
+void GruForward(const torch::Tensor& x, const torch::Tensor& h0, const std::vector<torch::Tensor>& w, float* ys,
+                float* saved) {
+  const int64_t n = x.size(0), t = x.size(1), in0 = x.size(2);
+  const int64_t layers = h0.size(0), hidden = h0.size(2), g = 3 * hidden;
+  const core::SingleThreadedBlas single_threaded_blas;
+  at::parallel_for(0, (n + kGroup - 1) / kGroup, 1, [&](int64_t first, int64_t end) {
+    for (int64_t group = first; group < end; ++group) {
+      const int64_t lo = group * kGroup, m = std::min(n, lo + kGroup) - lo;
+      std::vector<float> gi(static_cast<size_t>(m * t * g)), gh(static_cast<size_t>(m * g)),
+          h(static_cast<size_t>(m * hidden));
+      for (int64_t l = 0; l < layers; ++l) {
+        std::memcpy(h.data(), h0.data_ptr<float>() + (l * n + lo) * hidden, m * hidden * sizeof(float));
+        const int64_t width = l == 0 ? in0 : hidden;
+        const float* input = l == 0 ? x.data_ptr<float>() + lo * t * in0 : ys + ((l - 1) * n + lo) * t * hidden;
+        GruLayer(input, static_cast<int>(m), static_cast<int>(t), static_cast<int>(width), static_cast<int>(hidden),
+                 w[4 * l].data_ptr<float>(), w[4 * l + 1].data_ptr<float>(), w[4 * l + 2].data_ptr<float>(),
+                 w[4 * l + 3].data_ptr<float>(), h.data(), ys + (l * n + lo) * t * hidden, gi.data(), gh.data(),
+                 saved ? saved + (l * n + lo) * t * 4 * hidden : nullptr);
+      }
+    }
+  });
+}
+
 // The GRU of nn::GRU's parameters (w_ih, w_hh, b_ih, b_hh per layer) in
 // training: forward as GruLayer, saving every frame's gates; backward
 // through time written out (GatesBackward, one sgemm per frame for ∂h, and
@@ -139,31 +166,12 @@ class FusedGru : public torch::autograd::Function<FusedGru> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& seq,
                                const torch::Tensor& h0, at::TensorList weights) {
-    const int64_t n = seq.size(0), t = seq.size(1), in0 = seq.size(2);
-    const int64_t layers = h0.size(0), hidden = h0.size(2), g = 3 * hidden;
+    const int64_t n = seq.size(0), t = seq.size(1), layers = h0.size(0), hidden = h0.size(2);
     const torch::Tensor x = seq.contiguous(), h_in = h0.contiguous();
     std::vector<torch::Tensor> w;
     for (const torch::Tensor& v : weights) w.push_back(v.contiguous());
     torch::Tensor ys = torch::empty({layers, n, t, hidden}), saved = torch::empty({layers, n, t, 4, hidden});
-    float* yp = ys.data_ptr<float>();
-    float* sp = saved.data_ptr<float>();
-    const core::SingleThreadedBlas single_threaded_blas;
-    at::parallel_for(0, (n + kGroup - 1) / kGroup, 1, [&](int64_t first, int64_t end) {
-      for (int64_t group = first; group < end; ++group) {
-        const int64_t lo = group * kGroup, m = std::min(n, lo + kGroup) - lo;
-        std::vector<float> gi(static_cast<size_t>(m * t * g)), gh(static_cast<size_t>(m * g)),
-            h(static_cast<size_t>(m * hidden));
-        for (int64_t l = 0; l < layers; ++l) {
-          std::memcpy(h.data(), h_in.data_ptr<float>() + (l * n + lo) * hidden, m * hidden * sizeof(float));
-          const int64_t width = l == 0 ? in0 : hidden;
-          const float* input = l == 0 ? x.data_ptr<float>() + lo * t * in0 : yp + ((l - 1) * n + lo) * t * hidden;
-          GruLayer(input, static_cast<int>(m), static_cast<int>(t), static_cast<int>(width), static_cast<int>(hidden),
-                   w[4 * l].data_ptr<float>(), w[4 * l + 1].data_ptr<float>(), w[4 * l + 2].data_ptr<float>(),
-                   w[4 * l + 3].data_ptr<float>(), h.data(), yp + (l * n + lo) * t * hidden, gi.data(), gh.data(),
-                   sp + (l * n + lo) * t * 4 * hidden);
-        }
-      }
-    });
+    GruForward(x, h_in, w, ys.data_ptr<float>(), saved.data_ptr<float>());
     std::vector<torch::Tensor> keep = {x, h_in, ys, saved};
     keep.insert(keep.end(), w.begin(), w.end());
     ctx->save_for_backward(keep);
@@ -339,44 +347,14 @@ std::vector<torch::Tensor> A2mGruImpl::GruWeights() const {
 }
 
 torch::Tensor A2mGruImpl::FusedLastState(const torch::Tensor& x, const torch::Tensor& h0) {
-  const int64_t n = x.size(0), t = x.size(2);
-  const int layers = static_cast<int>(spec_.channels.size()), hidden = spec_.channels[0];
-  // Batch-major: (N, C, T, V, M) → (N, T, M, V, C), one sequence's frames contiguous.
-  const torch::Tensor seq = x.permute({0, 2, 4, 3, 1}).contiguous().to(torch::kFloat32);
-  const int in0 = static_cast<int>(seq.numel() / std::max<int64_t>(n * t, 1));
+  const int64_t n = x.size(0), t = x.size(2), layers = static_cast<int64_t>(spec_.channels.size());
+  // Batch-major: (N, C, T, V, M) → (N, T, M, V, C) → (N, T, M·V·C), one sequence's frames contiguous.
+  const torch::Tensor seq = x.permute({0, 2, 4, 3, 1}).contiguous().to(torch::kFloat32).reshape({n, t, -1});
   std::vector<torch::Tensor> w = GruWeights();
   for (torch::Tensor& v : w) v = v.contiguous();
-  const torch::Tensor h_in = h0.to(torch::kFloat32).contiguous();
-  torch::Tensor last = torch::empty({n, hidden});
-  const float* xs = seq.data_ptr<float>();
-  const float* hs = h_in.data_ptr<float>();
-  float* out = last.data_ptr<float>();
-  const core::SingleThreadedBlas single_threaded_blas;
-  // The sequences are independent: spread them over libtorch's threads in
-  // groups of kGroup.
-  at::parallel_for(0, (n + kGroup - 1) / kGroup, 1, [&](int64_t first, int64_t end) {
-    for (int64_t group = first; group < end; ++group) {
-      const int64_t lo = group * kGroup, hi = std::min(n, lo + kGroup);
-      const int m = static_cast<int>(hi - lo), g = 3 * hidden;
-      std::vector<float> a(static_cast<size_t>(m) * t * hidden), b(static_cast<size_t>(m) * t * hidden);
-      std::vector<float> gi(static_cast<size_t>(m) * t * g), gh(static_cast<size_t>(m) * g), h(static_cast<size_t>(m) * hidden);
-      const float* input = xs + static_cast<size_t>(lo) * t * in0;
-      int width = in0;
-      for (int l = 0; l < layers; ++l) {
-        for (int i = 0; i < m; ++i)
-          std::memcpy(h.data() + static_cast<size_t>(i) * hidden, hs + (static_cast<size_t>(l) * n + lo + i) * hidden,
-                      hidden * sizeof(float));
-        float* y = (l % 2 == 0) ? b.data() : a.data();
-        GruLayer(input, m, static_cast<int>(t), width, hidden, w[4 * l].data_ptr<float>(),
-                 w[4 * l + 1].data_ptr<float>(), w[4 * l + 2].data_ptr<float>(), w[4 * l + 3].data_ptr<float>(),
-                 h.data(), y, gi.data(), gh.data(), nullptr);
-        input = y;
-        width = hidden;
-      }
-      std::memcpy(out + static_cast<size_t>(lo) * hidden, h.data(), static_cast<size_t>(m) * hidden * sizeof(float));
-    }
-  });
-  return last;
+  torch::Tensor ys = torch::empty({layers, n, t, spec_.channels[0]});
+  GruForward(seq, h0.to(torch::kFloat32).contiguous(), w, ys.data_ptr<float>(), nullptr);
+  return ys[layers - 1].select(1, t - 1).clone();
 }
 
 int64_t A2mGruImpl::MacsPerSample() const {
