@@ -3,7 +3,9 @@
 # synthetic corpus of the classifier accuracy benchmark (synth 20 classes x
 # 12, prep with the filters off and every class kept) and the same corpus x4
 # (20 x 48). Runs `dsag classifier train` (ctrgcn-lite and a2m-gru, 2 epochs)
-# and `dsag train --config tiny` (2 epochs) on each, under /usr/bin/time;
+# and `dsag train --config tiny` (2 epochs; once with the motion in memory,
+# the default, and once with --memory-mb 0: read from the file for every
+# batch) on each, under /usr/bin/time;
 # prints one line per run: sequences, joints on disk, wall seconds and peak RSS.
 #
 #   bash bench/train_memory.sh [build/cli] [work dir]
@@ -47,7 +49,15 @@ for c in x1 x4; do
       "$dsag" classifier train --data "$work/$c.h5" --split xsub --arch "$arch" --epochs 2 \
       --out "$work/clf_${c}_$arch.pt" -q
   done
-  rm -rf "$work/run_$c"
+  rm -rf "$work/run_$c" "$work/stream_$c"
   measure "train --config tiny, corpus $c" "$work/$c.h5" \
     "$dsag" train --data "$work/$c.h5" --split xsub --config tiny --epochs 2 --out "$work/run_$c" -q
+  measure "train --config tiny --memory-mb 0, corpus $c" "$work/$c.h5" \
+    "$dsag" train --data "$work/$c.h5" --split xsub --config tiny --epochs 2 --memory-mb 0 \
+    --out "$work/stream_$c" -q
+  /usr/bin/python3 - "$work/run_$c/last.pt" "$work/stream_$c/last.pt" <<'PY'
+import sys, torch
+a, b = (torch.load(p) for p in sys.argv[1:3])
+assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), "streamed weights differ"
+PY
 done

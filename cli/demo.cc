@@ -358,15 +358,7 @@ int RunDemo(int argc, char** argv) {
       {
         const formats::DatasetReader ds(dataset);
         model::TrainRequest r;
-        r.skeleton = ds.skeleton();
-        r.class_names = ds.class_names();
-        r.class_source_ids = ds.class_source_ids();
-        for (int64_t i : formats::SelectSplit(ds.metadata(), train_part.name, train_part.part, dataset))
-          r.sequences.push_back(ds.ReadSequence(i));
-        r.fps = r.sequences.empty() ? 30.0 : r.sequences[0].fps;
-        r.data_path = dataset;
-        r.split = train_part.ToString();
-        r.dataset_checksum = formats::MotionSet(dataset, train_part).ContentChecksum();
+        model::SetTrainingData(ds, train_part, &r);
         formats::ConfigBinder b;
         r.config.Bind(&b);
         std::string source;

@@ -55,6 +55,7 @@ struct TrainCli {
   int epochs = -1, seed = -1;
   bool resume = false, json = false, print_model = false;
   int num_classes = 120;
+  int64_t memory_mb = 2048;
   std::string topology = "smplh52";
 };
 
@@ -144,34 +145,15 @@ int Train(const TrainCli& c) {
   }
   const formats::DatasetReader reader(c.data);
   if (main_rank) MakeOutputFolder(c.out, "--out");  // after the data opened: no empty run folder for a typo
-  std::vector<int64_t> items;
-  if (split.name.empty()) {
-    for (int64_t i = 0; i < reader.num_sequences(); ++i) items.push_back(i);
-  } else {
-    items = formats::SelectSplit(reader.metadata(), split.name, split.part, c.data);
-  }
   model::TrainRequest r;
-  r.skeleton = reader.skeleton();
-  r.class_names = reader.class_names();
-  r.class_source_ids = reader.class_source_ids();
-  r.data_path = c.data;
-  r.split = split.name.empty() ? "all" : split.ToString();
+  model::SetTrainingData(reader, split, &r);
   r.config = config;
   r.config_yaml = yaml;
   r.out_dir = c.out;
   r.resume = c.resume;
   r.init_from = c.init_from;
-  double fps = 0;
-  for (int64_t i : items) {
-    r.sequences.push_back(reader.ReadSequence(i));
-    fps += r.sequences.back().fps / static_cast<double>(items.size());
-  }
-  r.fps = fps > 0 ? fps : 30.0;
-  formats::MotionSpec spec;
-  spec.path = c.data;
-  spec.split = split;
-  r.dataset_checksum = formats::MotionSet::Open(spec).ContentChecksum();
-  spdlog::info("training DSAG ({}) on {} sequences of {} ({})", c.config, r.sequences.size(), c.data, r.split);
+  r.memory_bytes = static_cast<size_t>(c.memory_mb) << 20;
+  spdlog::info("training DSAG ({}) on {} sequences of {} ({})", c.config, r.source.count, c.data, r.split);
   const fs::path dir(c.out);
   r.group = group;
   const model::TrainResult result = model::TrainGenerator(r, [&](const model::EpochRow&) {});
@@ -362,6 +344,11 @@ int RunTrain(int argc, char** argv) {
   app.add_option("--init-from", c.init_from, "A state_dict .pt to start from (e.g. the release's, re-saved)");
   app.add_option("--out", c.out, "Run folder (last.pt, last.json, train.csv, loss.png)");
   app.add_flag("--resume", c.resume, "Continue the run in --out");
+  app.add_option("--memory-mb", c.memory_mb,
+                 "Training motion kept in memory up to this size; a larger training part is read from --data "
+                 "for every batch (same weights either way)")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 24));
   app.add_flag("--print-model", c.print_model, "Print the network's size for --config and stop (no data)");
   app.add_option("--num-classes", c.num_classes, "With --print-model: classes")->capture_default_str();
   app.add_option("--topology", c.topology, "With --print-model: skeleton")->capture_default_str();

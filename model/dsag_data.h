@@ -7,7 +7,9 @@
 // duration curve t/L. Plain C++: no libtorch.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,7 +29,9 @@ struct StreamLayout {
 // over every joint.
 StreamLayout LayoutFor(const core::Skeleton& skeleton, const DsagConfig& config);
 
-// N sequences, each array sample-major.
+// N sequences, each array sample-major. Without motion (has_motion()
+// false), only the per-sequence facts are filled: offsets, viewpoint,
+// start_root, label, length, leg, num_actors.
 struct DsagData {
   int64_t n = 0;
   int frames = 0, actors = 0, joints = 0;
@@ -44,7 +48,20 @@ struct DsagData {
   std::vector<int> length;       // n, steps (1..T)
   std::vector<uint8_t> leg;      // n, 1 for the config's leg classes
   std::vector<int> num_actors;   // n, actors of the source sequence
+  bool has_motion() const { return !duration.empty() || n == 0; }
 };
+
+// Where training sequences come from: read(i) for i in [0, count). Called
+// from one thread at a time, not always the same one.
+struct SequenceSource {
+  int64_t count = 0;
+  std::function<core::Sequence(int64_t)> read;
+};
+// A source over sequences held in memory (the source keeps them).
+SequenceSource SourceOf(std::vector<core::Sequence> sequences);
+
+// Bytes of one sequence's motion arrays in a DsagData.
+size_t DsagMotionBytes(const core::Skeleton& skeleton, const DsagConfig& config);
 
 // Converts `sequences` (all with `skeleton`'s joints and rotations). Throws
 // InputError naming `source` and the sequence for one without rotations.
@@ -52,6 +69,13 @@ struct DsagData {
 DsagData MakeDsagData(const std::vector<core::Sequence>& sequences, const core::Skeleton& skeleton,
                       const std::vector<int>& class_source_ids, const DsagConfig& config,
                       const std::string& source);
+
+// One pass over `sequences`, reading one at a time: every sequence's facts,
+// and its motion too when `with_motion` (the same arrays, bit for bit, as
+// MakeDsagData of all of them).
+DsagData ScanDsagData(const SequenceSource& sequences, const core::Skeleton& skeleton,
+                      const std::vector<int>& class_source_ids, const DsagConfig& config,
+                      const std::string& source, bool with_motion);
 
 // The duration curve of a sequence of `length` steps out of T: t / length,
 // 1 from the length on and at the last step (the release's

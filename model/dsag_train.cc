@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <numeric>
 #include <random>
 
@@ -21,6 +22,9 @@
 #include "core/resample.h"
 #include "core/version.h"
 #include "formats/config.h"
+#include "formats/dataset.h"
+#include "formats/motion_set.h"
+#include "formats/split.h"
 #include "formats/npy.h"
 #include "formats/torch_state_dict.h"
 #include "model/dsag_data.h"
@@ -246,17 +250,67 @@ LoadedGenerator LoadGenerator(const std::string& path) {
 
 namespace {
 
-TrainResult TrainOne(const TrainRequest& r, const std::function<void(const EpochRow&)>& on_epoch) {
+// Reads the training part once: every sequence's facts, and its motion
+// when it fits r.memory_bytes.
+DsagData ScanTrainingPart(const TrainRequest& r) {
   const DsagConfig& c = r.config;
-  if (const std::string why = c.Check(); !why.empty()) throw core::UsageError("generator config: " + why);
   if (!core::IsTopologicallyOrdered(r.skeleton))
     throw core::InputError(r.data_path, "/skeleton",
                            "topology " + r.skeleton.Id() + " is not in parent-first order; the generator's FK needs it");
-  if (r.sequences.size() < 2)
+  if (r.source.count < 2 || !r.source.read)
     throw core::InputError(r.data_path, "/sequences",
-                           "the training part holds " + std::to_string(r.sequences.size()) +
+                           "the training part holds " + std::to_string(r.source.count) +
                                " sequence(s); the generator needs at least 2");
-  const DsagData data = MakeDsagData(r.sequences, r.skeleton, r.class_source_ids, c, r.data_path);
+  const size_t row = DsagMotionBytes(r.skeleton, c);
+  const bool resident = static_cast<double>(row) * static_cast<double>(r.source.count) <=
+                        static_cast<double>(r.memory_bytes);
+  if (!resident)
+    spdlog::info("the training part's motion ({:.1f} GiB) exceeds the memory budget ({:.1f} GiB): "
+                 "it is read from {} for every batch",
+                 static_cast<double>(row) * static_cast<double>(r.source.count) / (1 << 30),
+                 static_cast<double>(r.memory_bytes) / (1 << 30), r.data_path);
+  return ScanDsagData(r.source, r.skeleton, r.class_source_ids, c, r.data_path, resident);
+}
+
+// An epoch's batches, in order: rows of the resident data, or the batch's
+// sequences read from the source again and converted one batch ahead on
+// a second thread (the batches are the same either way).
+class EpochBatches {
+ public:
+  EpochBatches(const TrainRequest& r, const DsagData& data, std::vector<std::vector<int64_t>> batches)
+      : r_(r), data_(data), batches_(std::move(batches)) {
+    if (!data_.has_motion() && !batches_.empty()) pending_ = Read(batches_[0]);
+  }
+  size_t size() const { return batches_.size(); }
+  // Batch k (called for k = 0, 1, ... in order).
+  TrainingBatch Get(size_t k) {
+    const int C = static_cast<int>(r_.class_names.size());
+    if (data_.has_motion()) return MakeTrainingBatch(data_, batches_[k], C, r_.skeleton.parents);
+    const DsagData rows = pending_.get();
+    if (k + 1 < batches_.size()) pending_ = Read(batches_[k + 1]);
+    std::vector<int64_t> local(batches_[k].size());
+    std::iota(local.begin(), local.end(), 0);
+    return MakeTrainingBatch(rows, local, C, r_.skeleton.parents);
+  }
+
+ private:
+  std::future<DsagData> Read(const std::vector<int64_t>& items) const {
+    return std::async(std::launch::async, [this, items] {
+      std::vector<core::Sequence> q;
+      q.reserve(items.size());
+      for (int64_t i : items) q.push_back(r_.source.read(i));
+      return MakeDsagData(q, r_.skeleton, r_.class_source_ids, r_.config, r_.data_path);
+    });
+  }
+  const TrainRequest& r_;
+  const DsagData& data_;
+  std::vector<std::vector<int64_t>> batches_;
+  std::future<DsagData> pending_;
+};
+
+TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
+                     const std::function<void(const EpochRow&)>& on_epoch) {
+  const DsagConfig& c = r.config;
   const int C = static_cast<int>(r.class_names.size());
   const int P = c.actors, J = r.skeleton.num_joints();
 
@@ -378,11 +432,16 @@ TrainResult TrainOne(const TrainRequest& r, const std::function<void(const Epoch
     std::vector<std::pair<std::string, double>> sums;
     double loss_sum = 0;
     int64_t seen = 0;
+    std::vector<std::vector<int64_t>> batch_items;
     for (int64_t k = 0; k < batches; ++k) {
       const int64_t lo = k * B, hi = std::min<int64_t>(static_cast<int64_t>(order.size()), lo + B);
       if (hi - lo < 2) break;  // batch norm needs two samples
-      const std::vector<int64_t> items(order.begin() + lo, order.begin() + hi);
-      TrainingBatch batch = MakeTrainingBatch(data, items, C, r.skeleton.parents);
+      batch_items.emplace_back(order.begin() + lo, order.begin() + hi);
+    }
+    EpochBatches epoch_batches(r, data, batch_items);
+    for (size_t k = 0; k < epoch_batches.size(); ++k) {
+      const std::vector<int64_t>& items = batch_items[k];
+      TrainingBatch batch = epoch_batches.Get(k);
       if (const double s = PosteriorNoiseScale(c, epoch); s < 1.0)
         batch.in.noise = torch::randn({static_cast<int64_t>(items.size()), c.latent}) * s;
       optimizer.zero_grad();
@@ -463,10 +522,32 @@ void CopyFileAtomic(const fs::path& from, const fs::path& to) {
 
 }  // namespace
 
+void SetTrainingData(const formats::DatasetReader& reader, const formats::SplitSelector& split, TrainRequest* r) {
+  std::vector<int64_t> items;
+  if (split.name.empty()) {
+    items.resize(static_cast<size_t>(reader.num_sequences()));
+    std::iota(items.begin(), items.end(), 0);
+  } else {
+    items = formats::SelectSplit(reader.metadata(), split.name, split.part, reader.path());
+  }
+  double fps = 0;
+  for (int64_t i : items) fps += reader.metadata()[static_cast<size_t>(i)].fps / static_cast<double>(items.size());
+  r->skeleton = reader.skeleton();
+  r->class_names = reader.class_names();
+  r->class_source_ids = reader.class_source_ids();
+  r->fps = fps > 0 ? fps : 30.0;
+  r->data_path = reader.path();
+  r->split = split.name.empty() ? "all" : split.ToString();
+  r->dataset_checksum = formats::MotionSet(reader.path(), split).ContentChecksum();
+  r->source.count = static_cast<int64_t>(items.size());
+  r->source.read = [&reader, items](int64_t k) { return reader.ReadSequence(items[static_cast<size_t>(k)]); };
+}
+
 TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const EpochRow&)>& on_epoch) {
   const DsagConfig& c = r.config;
   if (const std::string why = c.Check(); !why.empty()) throw core::UsageError("generator config: " + why);
-  if (c.restarts <= 1) return TrainOne(r, on_epoch);
+  const DsagData data = ScanTrainingPart(r);
+  if (c.restarts <= 1) return TrainOne(r, data, on_epoch);
   if (!r.init_from.empty())
     throw core::UsageError("restarts > 1 tries fresh initialisations; it cannot start from --init-from");
   TrainRequest base = r;
@@ -497,7 +578,7 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       cand.resume = r.resume && fs::exists(fs::path(cand.out_dir) / "last.pt");
       if (main_rank) fs::create_directories(cand.out_dir);
       spdlog::info("restart {} of {}: seed {}, {} epochs", k + 1, c.restarts, cand.config.seed, c.restart_epochs);
-      const TrainResult t = TrainOne(cand, nullptr);
+      const TrainResult t = TrainOne(cand, data, nullptr);
       const double score = CandidateScore(t.log);
       candidates.push_back({{"seed", cand.config.seed}, {"loss_last_10_epochs", score}, {"dir", cand.out_dir}});
       // Ties and NaN go to the earlier seed.
@@ -528,7 +609,7 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
       CopyFileAtomic(from / name, dir / name);
   }
   base.group->Barrier();
-  return TrainOne(main, on_epoch);
+  return TrainOne(main, data, on_epoch);
 }
 
 std::vector<core::Sequence> Generate(const LoadedGenerator& g, const GenerateRequest& r) {

@@ -18,6 +18,7 @@
 #include "core/sequence.h"
 #include "core/skeleton.h"
 #include "model/dsag_config.h"
+#include "model/dsag_data.h"
 #include "model/dsag_net.h"
 
 namespace dsag::model {
@@ -72,12 +73,18 @@ struct TrainingBatch {
   DsagInput in;
   DsagTarget target;
 };
-struct DsagData;
 TrainingBatch MakeTrainingBatch(const DsagData& data, const std::vector<int64_t>& items, int classes,
                                 const std::vector<int>& parents);
 
 struct TrainRequest {
-  std::vector<core::Sequence> sequences;  // the training part, with rotations
+  // The training part, with rotations: read once for every sequence's facts
+  // (and its motion, when that fits memory_bytes), then per batch.
+  SequenceSource source;
+  // Motion rows (DsagMotionBytes each) kept in memory up to this many bytes.
+  // A larger training part is read from the source again for every batch,
+  // one batch ahead on a second thread: memory stays that of a few batches.
+  // Either way the batches, and so the weights, are the same bit for bit.
+  size_t memory_bytes = size_t{2} << 30;
   core::Skeleton skeleton;
   std::vector<std::string> class_names;
   std::vector<int> class_source_ids;
@@ -97,6 +104,20 @@ struct TrainRequest {
   // folder; the others read it for --resume.
   std::shared_ptr<ProcessGroup> group;
 };
+
+}  // namespace dsag::model
+namespace dsag::formats {
+class DatasetReader;  // formats/dataset.h
+struct SplitSelector;  // formats/split.h
+}  // namespace dsag::formats
+namespace dsag::model {
+
+// Fills r's data from a dataset file: the training part of `split` (no name:
+// every sequence) as a source reading `reader` on demand (the reader must
+// outlive the training), the skeleton, classes, mean frame rate, the part's
+// content checksum, data path and split name.
+void SetTrainingData(const formats::DatasetReader& reader, const formats::SplitSelector& split,
+                     TrainRequest* r);
 
 struct EpochRow {
   int epoch = 0;  // 1-based

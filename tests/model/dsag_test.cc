@@ -6,6 +6,7 @@
 #include <malloc.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
@@ -448,7 +449,7 @@ TEST(DsagDistributed, OneProcessIsAGroupOfOneAndAMissingEngineIsNamed) {
 TrainRequest Request(const std::string& out, int epochs) {
   const core::Dataset d = testing::TinyDataset(4, 24);
   TrainRequest r;
-  r.sequences = d.sequences;
+  r.source = SourceOf(d.sequences);
   r.skeleton = d.skeleton;
   r.class_names = d.class_names;
   r.class_source_ids = d.class_source_ids;
@@ -482,6 +483,56 @@ TEST(DsagTrain, ResumeEqualsAnUninterruptedRun) {
   EXPECT_DOUBLE_EQ(full.log.back().loss, resumed.log.back().loss);
   EXPECT_TRUE(fs::exists(dir.File("a/train.csv")));
   EXPECT_TRUE(fs::exists(dir.File("a/last.optim.pt")));
+}
+
+TEST(DsagTrain, StreamedTrainingDataGiveTheSameWeightsAsResidentData) {
+  testing::TempDir dir;
+  fs::create_directories(dir.File("resident"));
+  fs::create_directories(dir.File("streamed"));
+  const TrainRequest resident = Request(dir.File("resident"), 2);
+  const int64_t n = resident.source.count;
+  ASSERT_GE(n, 8);
+  std::atomic<int64_t> reads{0};
+  const auto counted = [&](TrainRequest r) {
+    const SequenceSource inner = r.source;
+    r.source.read = [inner, &reads](int64_t i) {
+      ++reads;
+      return inner.read(i);
+    };
+    return r;
+  };
+  reads = 0;
+  const TrainResult a = TrainGenerator(counted(resident));
+  EXPECT_EQ(reads.load(), n);  // one pass: the motion stays in memory
+  TrainRequest streamed = counted(Request(dir.File("streamed"), 2));
+  streamed.memory_bytes = 0;  // nothing fits: every batch is read again
+  reads = 0;
+  const TrainResult b = TrainGenerator(streamed);
+  const int64_t used = n % streamed.config.batch_size == 1 ? n - 1 : n;  // a 1-row batch is dropped
+  EXPECT_EQ(reads.load(), n + 2 * used);
+  const auto wa = formats::ReadTorchStateDict(dir.File("resident/last.pt"));
+  const auto wb = formats::ReadTorchStateDict(dir.File("streamed/last.pt"));
+  ASSERT_EQ(wa.size(), wb.size());
+  for (size_t k = 0; k < wa.size(); ++k) EXPECT_EQ(wa[k].bytes, wb[k].bytes) << wa[k].name;
+  EXPECT_DOUBLE_EQ(a.log.back().loss, b.log.back().loss);
+
+  // A read that fails mid-epoch (on the second thread) stops the training
+  // with the reader's error.
+  fs::create_directories(dir.File("failing"));
+  TrainRequest failing = Request(dir.File("failing"), 2);
+  failing.memory_bytes = 0;
+  const SequenceSource inner = failing.source;
+  std::atomic<int64_t> calls{0};
+  failing.source.read = [inner, &calls, n](int64_t i) {
+    if (++calls > n + 5) throw core::InputError("broken.h5", "/frames/rotations_6d", "a read error");
+    return inner.read(i);
+  };
+  try {
+    TrainGenerator(failing);
+    ADD_FAILURE() << "expected the read error";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("broken.h5"), std::string::npos) << e.what();
+  }
 }
 
 TEST(DsagTrain, NoiseWarmupGrowsThePosteriorNoiseByEpochAndResumes) {
