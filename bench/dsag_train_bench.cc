@@ -4,7 +4,7 @@
 // bench/dsag_train_vs_pytorch.sh runs it beside the PyTorch restatement
 // (tests/model/dsag_reference.py) with the same threads and batch.
 //
-//   dsag_train_bench --config ntu_xpose --classes 120 --batch 100 --threads 2 --seconds 30
+//   dsag_train_bench --config ntu_xpose --classes 120 --batch 100 --threads 2 --seconds 30 [--set key=value ...]
 #include <malloc.h>
 #include <sys/resource.h>
 
@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "core/skeleton.h"
 #include "formats/config.h"
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   std::string config_name = "ntu_xpose";
   int batch = 100, threads = 2, classes = 120;
   double seconds = 30;
+  std::vector<std::string> sets;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto next = [&] { return std::string(i + 1 < argc ? argv[++i] : ""); };
@@ -32,6 +34,7 @@ int main(int argc, char** argv) {
     else if (a == "--threads") threads = std::atoi(next().c_str());
     else if (a == "--classes") classes = std::atoi(next().c_str());
     else if (a == "--seconds") seconds = std::atof(next().c_str());
+    else if (a == "--set") sets.push_back(next());
   }
   mallopt(M_MMAP_THRESHOLD, 1 << 30);  // as dsag-torch does (cli/main.cc)
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
@@ -43,6 +46,7 @@ int main(int argc, char** argv) {
   c.Bind(&b);
   std::string source;
   b.LoadString(model::GeneratorConfigText(config_name, &source), source);
+  for (const std::string& one : sets) b.Set(one, "--set");
   const core::Skeleton sk = core::MakeSkeleton(core::Topology::kSmplh52);
   const model::StreamLayout l = model::LayoutFor(sk, c);
   const model::DsagShape s =
