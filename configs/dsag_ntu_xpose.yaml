@@ -16,6 +16,7 @@ prior: mixture
 duration: cumulative  # paper; the release: sigmoid
 component_choice: class   # paper; the release: uniform
 duration_threshold: 0.975
+duration_hidden: relu    # the release; leaky in configs/dsag_tiny.yaml (docs/MODEL.md)
 weight_pose: 10
 weight_6d: 10
 weight_leg: 10

@@ -11,6 +11,7 @@ batch_size: 16
 learning_rate: 0.015   # the paper's; at 0.003 the demo's samples stayed near-static (docs/BENCHMARKS.md)
 weight_decay: 0.0
 weight_kl: 0.01        # the paper's 0.1 collapses the posterior on the demo's 40 sequences (KL ~0.6 nats, samples near the class mean); docs/BENCHMARKS.md
+duration_hidden: leaky # the release's ReLU left the duration decoder's two units dead or saturated: two lengths for six classes; docs/BENCHMARKS.md
 lr_step: 100         # halved once, at epoch 100 (StepLR steps only below epoch 170, as the release)
 lr_gamma: 0.5
 seed: 0

@@ -32,6 +32,8 @@ void DsagConfig::Bind(formats::ConfigBinder* b) {
   b->Bind("component_choice", &component_choice,
           "class (paper: component = class mod K) | uniform (release)");
   b->Bind("duration_threshold", &duration_threshold, "theta_s of the duration curve");
+  b->Bind("duration_hidden", &duration_hidden,
+          "relu (the release) | leaky: the duration decoder's first activation");
   b->Bind("weight_pose", &weight_pose, "factor of the pose terms");
   b->Bind("weight_6d", &weight_6d, "factor of the body 6D term inside the pose terms");
   b->Bind("weight_leg", &weight_leg, "factor of the leg 6D term inside the pose terms");
@@ -77,6 +79,8 @@ std::string DsagConfig::Check() const {
     return "attention_position must be after or before";
   if (duration != "cumulative" && duration != "sigmoid")
     return "duration must be cumulative or sigmoid";
+  if (duration_hidden != "relu" && duration_hidden != "leaky")
+    return "duration_hidden must be relu or leaky";
   if (component_choice != "class" && component_choice != "uniform")
     return "component_choice must be class or uniform";
   if (!(duration_threshold > 0 && duration_threshold < 1)) return "duration_threshold must be in (0, 1)";

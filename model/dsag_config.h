@@ -44,6 +44,11 @@ struct DsagConfig {
   std::string duration = "cumulative";  // cumulative (paper: monotone) | sigmoid (release)
   std::string component_choice = "class";  // class (paper: k = class mod K) | uniform (release)
   double duration_threshold = 0.975;       // θ_s: length = steps whose curve value is below it
+  // The duration decoder's first activation, after Linear(E, T/16): relu
+  // (the release) | leaky (slope 0.01; a unit negative for every input
+  // still learns, where a ReLU's stays dead: docs/MODEL.md). Not a paper
+  // difference: the paper does not give this layer.
+  std::string duration_hidden = "relu";
   // --- loss ------------------------------------------------------------
   // 10·(L3d + 10·L6d + 10·Lleg + L3d_hand + L6d_hand) + 0.1·KL + Lroot + 2·Lseq
   double weight_pose = 10, weight_6d = 10, weight_leg = 10, weight_kl = 0.1, weight_root = 1,

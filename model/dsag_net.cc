@@ -398,7 +398,10 @@ DsagOutput DsagNetImpl::Decode(const torch::Tensor& z, const torch::Tensor& labe
   const torch::Tensor h = latent2hidden_(torch::cat({z, viewpoint, label}, 1));
   DsagOutput out;
   {
-    torch::Tensor q = torch::relu(seq_decoder1_(h)).unsqueeze(-1);
+    torch::Tensor q = seq_decoder1_(h);
+    q = (config_.duration_hidden == "leaky" ? F::leaky_relu(q, F::LeakyReLUFuncOptions().negative_slope(0.01))
+                                            : torch::relu(q))
+            .unsqueeze(-1);
     for (size_t k = 0; k < seq_dec_.size(); ++k) {
       q = seq_dec_[k](q);
       if (k + 1 < seq_dec_.size()) q = torch::relu(q);

@@ -128,6 +128,7 @@ void Parity(const std::string& config_name, int classes) {
   if (c.components == 0) c.components = classes;
   c.component_choice = "uniform";  // the release's KL: the mixture over every component
   c.weight_kl = 0.1;               // the release's loss weights (the restatement's)
+  c.duration_hidden = "relu";      // the release's duration decoder
   const DsagShape s = ShapeOf(c, classes);
   const core::Skeleton sk = core::MakeSkeleton(core::Topology::kSmplh52);
   testing::TempDir dir;
@@ -285,7 +286,7 @@ TEST(DsagTrain, EveryAblationSwitchBuildsAndSteps) {
   const std::vector<std::string> switches = {
       "hand_stream=false", "attention=false", "wrist_encoder=false", "trajectory=false",
       "prior=unimodal",    "loss_3d=false",   "loss_rotation=false",  "loss_trajectory=false",
-      "loss_length=false", "duration=sigmoid", "component_choice=uniform",
+      "loss_length=false", "duration=sigmoid", "component_choice=uniform", "duration_hidden=leaky",
       "st_blocks=1",       "st_order=temporal_first", "attention_position=before",
       "st_blocks=1,st_order=temporal_first,attention_position=before",
       "st_order=temporal_first,attention_position=before,hand_stream=false"};
@@ -327,6 +328,45 @@ TEST(DsagTrain, EveryAblationSwitchBuildsAndSteps) {
   DsagConfig three = Builtin("tiny");
   three.st_blocks = 3;
   EXPECT_NE(three.Check().find("st_blocks 3 is not built"), std::string::npos) << three.Check();
+}
+
+TEST(DsagTrain, ALeakyDurationUnitThatIsNegativeForEveryInputStillLearns) {
+  // The release's duration decoder starts with ReLU(Linear(E, T/16)): a unit
+  // negative for every sample gets no gradient and stays dead (the tiny
+  // config's two units did, docs/MODEL.md). duration_hidden=leaky keeps the
+  // parameter set and lets it learn.
+  const auto weight_gradient = [](const std::string& hidden, int64_t* parameters) {
+    DsagConfig c = Builtin("tiny");
+    c.duration_hidden = hidden;
+    Fixture f(c);
+    torch::manual_seed(3);
+    DsagNet net(f.config, f.shape);
+    *parameters = net->NumParameters();
+    torch::Tensor w, bias;
+    for (const auto& p : net->named_parameters()) {
+      if (p.key() == "seq_decoder1.weight") w = p.value();
+      if (p.key() == "seq_decoder1.bias") bias = p.value();
+    }
+    EXPECT_TRUE(w.defined() && bias.defined());
+    {
+      torch::NoGradGuard g;
+      bias.fill_(-1e4);  // below zero for any input
+    }
+    auto [in, t] = FixedBatch(f);
+    net->train();
+    const DsagOutput o = net->Forward(in);
+    const DsagLoss l = ComputeLoss(f.config, in, o, t, f.data.skeleton.parents, f.x.layout.body,
+                                   f.x.layout.hand, f.x.layout.legs);
+    l.total.backward();
+    return w.grad().abs().sum().item<double>();
+  };
+  int64_t relu_parameters = 0, leaky_parameters = 0;
+  EXPECT_EQ(weight_gradient("relu", &relu_parameters), 0.0);
+  EXPECT_GT(weight_gradient("leaky", &leaky_parameters), 0.0);
+  EXPECT_EQ(relu_parameters, leaky_parameters);
+  DsagConfig bad = Builtin("tiny");
+  bad.duration_hidden = "gelu";
+  EXPECT_NE(bad.Check().find("duration_hidden"), std::string::npos);
 }
 
 std::vector<torch::Tensor> Weights(DsagNet& net) {

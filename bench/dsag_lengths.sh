@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The DSAG generator's duration decoder on the demo corpus: trains `tiny` as
+# `dsag demo` does (restarts 3, 600 epochs) with the given options, for two
+# seeds at a time (one thread each), generates five sets per training
+# (generation seeds 0-4, the test split's class counts, lengths from the
+# duration decoder), scores each with the demo's classifier, and prints per
+# training the scores' mean and spread and, per class, the generated lengths
+# beside the real ones (docs/BENCHMARKS.md, "The duration decoder").
+#
+#   bash bench/dsag_lengths.sh [build] [demo dir] [seeds] [train options ...]
+#   bash bench/dsag_lengths.sh build /tmp/demo "0 3" --set duration_hidden=relu
+set -euo pipefail
+build=$(cd "${1:-build}" && pwd)
+demo=${2:-$(mktemp -d)/demo}
+seeds=${3:-0 3}
+shift $(( $# < 3 ? $# : 3 ))
+dsag="$build/cli/dsag"
+[ -f "$demo/report.json" ] || "$dsag" demo --out "$demo" -q > /dev/null
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+one() {  # seed train-options...
+  local s=$1
+  shift
+  "$dsag" train --data "$demo/dataset.h5" --split xsub --config tiny --set restarts=3 --seed "$s" "$@" \
+      --threads 1 --out "$work/s$s" -q > /dev/null
+  for g in 0 1 2 3 4; do
+    "$dsag" generate --checkpoint "$work/s$s/last.pt" --out "$work/s${s}_g$g.h5" --like "$demo/dataset.h5" \
+        --split xsub:test --seed "$g" --threads 1 -q > /dev/null
+    "$dsag" metrics score --real "$demo/dataset.h5" --split xsub:test --generated "$work/s${s}_g$g.h5" \
+        --classifier "$demo/classifier.pt" --out "$work/score_s${s}_g$g" --threads 1 -q > /dev/null
+  done
+}
+list=($seeds)
+for ((k = 0; k < ${#list[@]}; k += 2)); do
+  pids=()
+  one "${list[k]}" "$@" & pids+=($!)
+  if [ $((k + 1)) -lt ${#list[@]} ]; then one "${list[k + 1]}" "$@" & pids+=($!); fi
+  for p in "${pids[@]}"; do wait "$p"; done
+done
+/usr/bin/python3 - "$demo/dataset.h5" "$work" "${list[@]}" <<'PY'
+import json, statistics as st, sys
+import h5py, numpy as np
+real, work, seeds = sys.argv[1], sys.argv[2], sys.argv[3:]
+with h5py.File(real, "r") as f:
+    names = [n.decode() if isinstance(n, bytes) else str(n) for n in f["classes/names"][:]]
+    rl, rn = f["sequences/label"][:], f["sequences/num_frames"][:]
+for s in seeds:
+    fid, mmd, acc = [], [], []
+    for g in range(5):
+        m = json.load(open(f"{work}/score_s{s}_g{g}/metrics.json"))["summary"]
+        fid.append(m["fid"]["mean"]); mmd.append(m["mmd_a"]["mean"]); acc.append(m["accuracy"]["mean"])
+    print(f"seed {s}: FID {st.mean(fid):.3f} ± {st.stdev(fid):.3f}  MMD-A {st.mean(mmd):.4f} ± {st.stdev(mmd):.4f}"
+          f"  accuracy {st.mean(acc):.3f}")
+    with h5py.File(f"{work}/s{s}_g0.h5", "r") as f:
+        gl, gn = f["sequences/label"][:], f["sequences/num_frames"][:]
+    errors = []
+    for c, name in enumerate(names):
+        r, q = rn[rl == c], gn[gl == c]
+        errors.append(abs(q.mean() - r.mean()))
+        print(f"  {name:>16}: real {r.mean():6.1f} [{r.min()}..{r.max()}]  generated {q.mean():6.1f}"
+              f" [{q.min()}..{q.max()}], {len(np.unique(q))} lengths")
+    print(f"  mean |generated - real| of the class means: {np.mean(errors):.1f} frames")
+PY
