@@ -345,8 +345,8 @@ int RunTrain(int argc, char** argv) {
   app.add_option("--out", c.out, "Run folder (last.pt, last.json, train.csv, loss.png)");
   app.add_flag("--resume", c.resume, "Continue the run in --out");
   app.add_option("--memory-mb", c.memory_mb,
-                 "Training motion kept in memory up to this size; a larger training part is read from --data "
-                 "for every batch (same weights either way)")
+                 "Training motion kept in memory up to this size (at most half the machine's memory); a larger "
+                 "training part is read from --data for every batch (same weights either way)")
       ->capture_default_str()
       ->check(CLI::Range(int64_t{0}, int64_t{1} << 24));
   app.add_flag("--print-model", c.print_model, "Print the network's size for --config and stop (no data)");

@@ -13,6 +13,8 @@
 #include <numeric>
 #include <random>
 
+#include <unistd.h>
+
 #include "classifier/checkpoint.h"
 #include "classifier/distributed.h"
 #include "core/error.h"
@@ -248,6 +250,14 @@ LoadedGenerator LoadGenerator(const std::string& path) {
   return g;
 }
 
+size_t MemoryBudget(size_t memory_bytes) {
+  // A budget above the machine's memory would end in the kernel's OOM
+  // killer, not in an error.
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || page <= 0) return memory_bytes;
+  return std::min(memory_bytes, static_cast<size_t>(pages) / 2 * static_cast<size_t>(page));
+}
+
 namespace {
 
 // Reads the training part once: every sequence's facts, and its motion
@@ -261,14 +271,17 @@ DsagData ScanTrainingPart(const TrainRequest& r) {
     throw core::InputError(r.data_path, "/sequences",
                            "the training part holds " + std::to_string(r.source.count) +
                                " sequence(s); the generator needs at least 2");
-  const size_t row = DsagMotionBytes(r.skeleton, c);
-  const bool resident = static_cast<double>(row) * static_cast<double>(r.source.count) <=
-                        static_cast<double>(r.memory_bytes);
+  const double need = static_cast<double>(DsagMotionBytes(r.skeleton, c)) * static_cast<double>(r.source.count);
+  const double budget = static_cast<double>(MemoryBudget(r.memory_bytes));
+  if (budget < static_cast<double>(r.memory_bytes) && need > budget)
+    spdlog::warn("the memory budget ({:.1f} GiB) exceeds half of this machine's memory; the training part's "
+                 "motion is held only up to {:.1f} GiB",
+                 static_cast<double>(r.memory_bytes) / (1 << 30), budget / (1 << 30));
+  const bool resident = need <= budget;
   if (!resident)
     spdlog::info("the training part's motion ({:.1f} GiB) exceeds the memory budget ({:.1f} GiB): "
                  "it is read from {} for every batch",
-                 static_cast<double>(row) * static_cast<double>(r.source.count) / (1 << 30),
-                 static_cast<double>(r.memory_bytes) / (1 << 30), r.data_path);
+                 need / (1 << 30), budget / (1 << 30), r.data_path);
   return ScanDsagData(r.source, r.skeleton, r.class_source_ids, c, r.data_path, resident);
 }
 

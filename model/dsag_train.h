@@ -80,7 +80,8 @@ struct TrainRequest {
   // The training part, with rotations: read once for every sequence's facts
   // (and its motion, when that fits memory_bytes), then per batch.
   SequenceSource source;
-  // Motion rows (DsagMotionBytes each) kept in memory up to this many bytes.
+  // Motion rows (DsagMotionBytes each) kept in memory up to this many bytes
+  // (and at most half the machine's physical memory).
   // A larger training part is read from the source again for every batch,
   // one batch ahead on a second thread: memory stays that of a few batches.
   // Either way the batches, and so the weights, are the same bit for bit.
@@ -118,6 +119,10 @@ namespace dsag::model {
 // content checksum, data path and split name.
 void SetTrainingData(const formats::DatasetReader& reader, const formats::SplitSelector& split,
                      TrainRequest* r);
+
+// The bytes of training motion a request with `memory_bytes` may hold: at
+// most half the machine's physical memory.
+size_t MemoryBudget(size_t memory_bytes);
 
 struct EpochRow {
   int epoch = 0;  // 1-based

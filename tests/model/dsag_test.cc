@@ -9,9 +9,12 @@
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <thread>
+
+#include <unistd.h>
 
 #include "classifier/checkpoint.h"
 #include "classifier/distributed.h"
@@ -555,6 +558,12 @@ TEST(DsagTrain, StreamedTrainingDataGiveTheSameWeightsAsResidentData) {
   ASSERT_EQ(wa.size(), wb.size());
   for (size_t k = 0; k < wa.size(); ++k) EXPECT_EQ(wa[k].bytes, wb[k].bytes) << wa[k].name;
   EXPECT_DOUBLE_EQ(a.log.back().loss, b.log.back().loss);
+
+  // A budget above the machine's memory is cut to half of it.
+  EXPECT_EQ(MemoryBudget(size_t{1} << 20), size_t{1} << 20);
+  const size_t physical = static_cast<size_t>(sysconf(_SC_PHYS_PAGES)) * static_cast<size_t>(sysconf(_SC_PAGE_SIZE));
+  EXPECT_LE(MemoryBudget(std::numeric_limits<size_t>::max()), physical / 2);
+  EXPECT_GT(MemoryBudget(std::numeric_limits<size_t>::max()), physical / 4);
 
   // A read that fails mid-epoch (on the second thread) stops the training
   // with the reader's error.
