@@ -257,6 +257,24 @@ TEST_F(GeneratorCommands, TwoRanksUnderTorchrunsEnvironmentTrainOneRun) {
   const auto side = nlohmann::json::parse(Slurp(run + "/last.json"));
   EXPECT_EQ(side["training"]["ranks"], 2);
   EXPECT_EQ(side["training"]["launcher"], "torchrun");
+  // Streamed (--memory-mb 0: every batch read from --data on each rank):
+  // the same weights.
+  const std::string streamed = dir_->File("ddp_streamed");
+  const int port2 = FreePort();
+  ASSERT_GT(port2, 0);
+  const std::string env2 = "MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port2) + " WORLD_SIZE=2 LOCAL_RANK=0";
+  const std::string train2 = train_into(streamed) + " --memory-mb 0";
+  ASSERT_EQ(RunShell(env2 + " RANK=1 " + train2 + " & " + env2 + " RANK=0 " + train2 +
+                         "; a=$?; wait $!; b=$?; echo \"ranks $a $b\"",
+                     &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("ranks 0 0"), std::string::npos) << out;
+  const auto resident_weights = formats::ReadTorchStateDict(run + "/last.pt");
+  const auto streamed_weights = formats::ReadTorchStateDict(streamed + "/last.pt");
+  ASSERT_EQ(resident_weights.size(), streamed_weights.size());
+  for (size_t k = 0; k < resident_weights.size(); ++k)
+    EXPECT_EQ(resident_weights[k].bytes, streamed_weights[k].bytes) << resident_weights[k].name;
   // Rank 0's checkpoint is a run like any other: it generates.
   const auto g = RunDsag({"generate", "--checkpoint", run + "/last.pt", "--out", dir_->File("ddp_gen.h5"),
                           "--per-class", "1", "-q"});
