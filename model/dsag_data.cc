@@ -92,7 +92,6 @@ void FillDsagRow(const core::Sequence& q, size_t i, const core::Skeleton& skelet
   DsagData& d = *out;
   const int T = c.frames, P = c.actors, J = d.joints;
   const int Jb = static_cast<int>(d.layout.body.size()), Jh = static_cast<int>(d.layout.hand.size());
-  const bool motion = !d.duration.empty();
   const int wrists[2] = {skeleton.right_wrist, skeleton.left_wrist};
   if (q.actors.empty() || q.num_frames < 1)
     throw core::InputError(source, q.name, "a sequence without frames or actors");
@@ -117,7 +116,7 @@ void FillDsagRow(const core::Sequence& q, size_t i, const core::Skeleton& skelet
   const float* root0 = actor(0).root.data();
   std::copy(actor(0).rotations_6d.begin(), actor(0).rotations_6d.begin() + 6, d.viewpoint.begin() + i * 6);
   std::copy(root0, root0 + 3, d.start_root.begin() + i * 3);
-  if (!motion) return;
+  if (!d.has_motion()) return;
   for (int t = 0; t < T; ++t) {
     const int f = std::min(t, L - 1) * c.stride;
     for (int p = 0; p < P; ++p) {

@@ -295,6 +295,8 @@ class EpochBatches {
     if (!data_.has_motion() && !batches_.empty()) pending_ = Read(batches_[0]);
   }
   size_t size() const { return batches_.size(); }
+  // Batch k's items (indices into the training part).
+  const std::vector<int64_t>& items(size_t k) const { return batches_[k]; }
   // Batch k (called for k = 0, 1, ... in order).
   TrainingBatch Get(size_t k) {
     const int C = static_cast<int>(r_.class_names.size());
@@ -451,9 +453,9 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
       if (hi - lo < 2) break;  // batch norm needs two samples
       batch_items.emplace_back(order.begin() + lo, order.begin() + hi);
     }
-    EpochBatches epoch_batches(r, data, batch_items);
+    EpochBatches epoch_batches(r, data, std::move(batch_items));
     for (size_t k = 0; k < epoch_batches.size(); ++k) {
-      const std::vector<int64_t>& items = batch_items[k];
+      const std::vector<int64_t>& items = epoch_batches.items(k);
       TrainingBatch batch = epoch_batches.Get(k);
       if (const double s = PosteriorNoiseScale(c, epoch); s < 1.0)
         batch.in.noise = torch::randn({static_cast<int64_t>(items.size()), c.latent}) * s;
