@@ -309,11 +309,12 @@ void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>&
     total.y.push_back(e.loss);
   }
   series.push_back(total);
-  for (size_t k = 0; k < log[0].terms.size(); ++k) {
-    render::Series s{log[0].terms[k].first, {}, {}};
+  for (const auto& [name, first] : log[0].terms) {
+    render::Series s{name, {}, {}};
     for (const auto& e : log) {
       s.x.push_back(e.epoch);
-      s.y.push_back(k < e.terms.size() && e.terms[k].second > 0 ? e.terms[k].second : std::nan(""));
+      const double v = e.Term(name);  // NaN where absent; a log axis has no place for 0
+      s.y.push_back(v > 0 ? v : std::nan(""));
     }
     series.push_back(s);
   }

@@ -80,6 +80,12 @@ TrainingBatch MakeTrainingBatch(const DsagData& d, const std::vector<int64_t>& i
   return b;
 }
 
+double EpochRow::Term(const std::string& name) const {
+  for (const auto& [k, v] : terms)
+    if (k == name) return v;
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
 namespace {
 
 nlohmann::ordered_json LogJson(const std::vector<EpochRow>& log) {
@@ -93,7 +99,7 @@ nlohmann::ordered_json LogJson(const std::vector<EpochRow>& log) {
   return a;
 }
 
-std::vector<EpochRow> LogFromJson(const nlohmann::json& a) {
+std::vector<EpochRow> LogFromJson(const nlohmann::ordered_json& a) {
   std::vector<EpochRow> log;
   for (const auto& r : a) {
     EpochRow e;
@@ -115,7 +121,7 @@ void WriteTrainCsv(const std::string& path, const std::vector<EpochRow>& log) {
   text += ",seconds,samples_per_second\n";
   for (const auto& e : log) {
     text += fmt::format("{},{:.6g},{:.6f}", e.epoch, e.lr, e.loss);
-    for (const auto& [k, v] : e.terms) text += fmt::format(",{:.6f}", v);
+    for (const auto& [k, v] : log[0].terms) text += fmt::format(",{:.6f}", e.Term(k));
     text += fmt::format(",{:.3f},{:.3f}\n", e.seconds, e.samples_per_second);
   }
   formats::WriteFileAtomic(path, text);
@@ -166,8 +172,8 @@ nlohmann::ordered_json ToJson(const GeneratorInfo& info) {
   return j;
 }
 
-GeneratorInfo GeneratorInfoFromJson(const nlohmann::json& j, const std::string& source) {
-  const auto field = [&](const char* key) -> const nlohmann::json& {
+GeneratorInfo GeneratorInfoFromJson(const nlohmann::ordered_json& j, const std::string& source) {
+  const auto field = [&](const char* key) -> const nlohmann::ordered_json& {
     if (!j.is_object() || !j.contains(key))
       throw core::InputError(source, key, "missing: the sidecar of a generator must name it");
     return j.at(key);
@@ -236,7 +242,9 @@ LoadedGenerator LoadGenerator(const std::string& path) {
     throw core::InputError(sidecar, "",
                            "cannot open the sidecar of " + path +
                                " (a generator checkpoint is its weights and this JSON file beside them)");
-  nlohmann::json j;
+  // Ordered: the training log's loss terms keep the order they were written in,
+  // so a resumed run's train.csv columns are those of its first epochs.
+  nlohmann::ordered_json j;
   try {
     in >> j;
   } catch (const nlohmann::json::exception& e) {

@@ -51,7 +51,7 @@ struct GeneratorInfo {
 
 DsagShape ShapeOf(const GeneratorInfo& info);
 nlohmann::ordered_json ToJson(const GeneratorInfo& info);
-GeneratorInfo GeneratorInfoFromJson(const nlohmann::json& j, const std::string& source);
+GeneratorInfo GeneratorInfoFromJson(const nlohmann::ordered_json& j, const std::string& source);
 
 struct LoadedGenerator {
   GeneratorInfo info;
@@ -128,6 +128,8 @@ struct EpochRow {
   int epoch = 0;  // 1-based
   double lr = 0, loss = 0, seconds = 0, samples_per_second = 0;
   std::vector<std::pair<std::string, double>> terms;
+  // The value of loss term `name`; NaN when this epoch has no such term.
+  double Term(const std::string& name) const;
 };
 
 struct TrainResult {

@@ -86,6 +86,17 @@ TEST_F(GeneratorCommands, TrainWritesTheRunFolder) {
   const auto b = formats::ReadTorchStateDict(dir_->File("run3/last.pt"));
   ASSERT_EQ(a.size(), b.size());
   for (size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].bytes, b[k].bytes) << a[k].name;
+  // And the same log: every column of train.csv but the two timings, the
+  // resumed epochs' loss terms under the same names as the first epoch's.
+  const auto csv_without_timings = [](const std::string& path) {
+    std::ifstream in(path);
+    std::vector<std::string> rows;
+    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',', line.rfind(',') - 1)));
+    return rows;
+  };
+  const std::vector<std::string> resumed = csv_without_timings(dir_->File("run2/train.csv"));
+  EXPECT_EQ(resumed.size(), 4u);
+  EXPECT_EQ(resumed, csv_without_timings(dir_->File("run3/train.csv")));
   // A resume with another config is refused.
   r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "4", "--set",
                "batch_size=8", "--out", dir_->File("run2"), "--resume", "-q"});

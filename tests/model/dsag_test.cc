@@ -734,7 +734,7 @@ TEST(DsagCheckpoint, RoundTripKeepsTheNetwork) {
   const torch::Tensor v = torch::randn({2, 6});
   EXPECT_TRUE(torch::equal(a.net->Decode(z, y, v).body, b.net->Decode(z, y, v).body));
   // A sidecar that lies about the classes is refused with the field named.
-  nlohmann::json j = ToJson(a.info);
+  nlohmann::ordered_json j = ToJson(a.info);
   j["classes"][0]["actors"] = 7;
   try {
     GeneratorInfoFromJson(j, "x.json");
