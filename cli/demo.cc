@@ -365,7 +365,6 @@ int RunDemo(int argc, char** argv) {
         b.LoadString(model::GeneratorConfigText("tiny", &source), source);
         b.Set("epochs=" + std::to_string(generator_epochs), "dsag demo");
         b.Set("restarts=" + std::to_string(generator_restarts), "dsag demo");
-        r.config_yaml = b.Dump();
         r.out_dir = run.string();
         if (fs::exists(run / "last.pt")) fs::remove(run / "last.pt");
         const model::TrainResult tr = model::TrainGenerator(r);

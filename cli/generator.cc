@@ -59,7 +59,7 @@ struct TrainCli {
   std::string topology = "smplh52";
 };
 
-model::DsagConfig BindConfig(const TrainCli& c, std::string* yaml) {
+model::DsagConfig BindConfig(const TrainCli& c) {
   model::DsagConfig config;
   formats::ConfigBinder binder;
   config.Bind(&binder);
@@ -70,13 +70,11 @@ model::DsagConfig BindConfig(const TrainCli& c, std::string* yaml) {
   if (c.seed >= 0) binder.Set("seed=" + std::to_string(c.seed), "--seed");
   if (const std::string why = config.Check(); !why.empty())
     throw core::UsageError("generator config (" + source + "): " + why);
-  *yaml = binder.Dump();
   return config;
 }
 
 int PrintModel(const TrainCli& c) {
-  std::string yaml;
-  const model::DsagConfig config = BindConfig(c, &yaml);
+  const model::DsagConfig config = BindConfig(c);
   if (c.num_classes < 1 || c.num_classes > 100000) throw core::UsageError("--num-classes must be in 1..100000");
   model::GeneratorInfo info;
   info.config = config;
@@ -119,8 +117,7 @@ int Train(const TrainCli& c) {
   CheckDevice(c.device);
   if (c.data.empty()) throw core::UsageError("--data is required (or --print-model)");
   if (c.out.empty()) throw core::UsageError("--out must name the run folder");
-  std::string yaml;
-  const model::DsagConfig config = BindConfig(c, &yaml);
+  const model::DsagConfig config = BindConfig(c);
   // Data-parallel under torchrun or SLURM (docs/MODEL.md): rank 0 alone
   // owns and writes the run folder; the other ranks read it for --resume.
   const core::LaunchInfo launch = core::LaunchInfoFromEnvironment();
@@ -148,7 +145,6 @@ int Train(const TrainCli& c) {
   model::TrainRequest r;
   model::SetTrainingData(reader, split, &r);
   r.config = config;
-  r.config_yaml = yaml;
   r.out_dir = c.out;
   r.resume = c.resume;
   r.init_from = c.init_from;
@@ -318,6 +314,12 @@ void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>&
     }
     series.push_back(s);
   }
+  render::Series still{"3d of static poses", {}, {}};  // the plateau a "3d" term near it sits on
+  for (const auto& e : log) {
+    still.x.push_back(e.epoch);
+    still.y.push_back(e.static_3d);
+  }
+  series.push_back(still);
   render::ChartOptions chart;
   chart.title = "DSAG training loss (terms unweighted)";
   chart.x_label = "epoch";

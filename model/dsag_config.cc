@@ -57,6 +57,10 @@ void DsagConfig::Bind(formats::ConfigBinder* b) {
   b->Bind("restarts", &restarts,
           "runs with seeds seed, seed+1, ... tried for restart_epochs; the lowest loss trains on (1: none)");
   b->Bind("restart_epochs", &restart_epochs, "epochs each restart is tried for");
+  b->Bind("restart_more", &restart_more,
+          "further restarts tried, one at a time, while no candidate has left the static-pose plateau (0: none)");
+  b->Bind("restart_escape", &restart_escape,
+          "a candidate has left the plateau when its 3D term is below this times the static mean poses' error");
   b->Bind("seed", &seed, "seed of initialisation, order and sampling");
 }
 
@@ -97,6 +101,8 @@ std::string DsagConfig::Check() const {
   if (noise_warmup < 0 || noise_warmup > 100000) return "noise_warmup must be in 0..100000";
   if (restarts < 1 || restarts > 100) return "restarts must be in 1..100";
   if (restart_epochs < 1 || restart_epochs > 100000) return "restart_epochs must be in 1..100000";
+  if (restart_more < 0 || restarts + restart_more > 100) return "restart_more must be in 0..100 - restarts";
+  if (!(restart_escape > 0 && std::isfinite(restart_escape))) return "restart_escape must be positive";
   if (seed < 0) return "seed must be >= 0";
   return "";
 }

@@ -76,6 +76,12 @@ struct DsagConfig {
   // epochs keeps the best of full runs. 1: no restarts.
   int restarts = 1;
   int restart_epochs = 150;
+  // When none of the `restarts` candidates has left the static-pose plateau
+  // (its 3D term over its last 10 epochs at or above restart_escape times
+  // the error of each sequence's static mean pose), up to `restart_more`
+  // further candidates are tried, one at a time, until one has.
+  int restart_more = 0;
+  double restart_escape = 0.75;
   int seed = 0;
 
   void Bind(formats::ConfigBinder* binder);

@@ -590,4 +590,28 @@ DsagLoss ComputeLoss(const DsagConfig& c, const DsagInput& in, const DsagOutput&
   return loss;
 }
 
+torch::Tensor StaticPoseError3d(const DsagInput& in, const DsagTarget& target, const std::vector<int>& parents,
+                                const std::vector<int>& body_index, const std::vector<int>& hand_index) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor& joints = target.joints;  // (B, T, P, J, 3)
+  const int64_t B = joints.size(0), T = joints.size(1), P = joints.size(2);
+  const torch::Tensor m = target.mask.to(torch::kFloat32);                      // (B, T)
+  const torch::Tensor steps = m.sum(1).clamp_min(1).view({B, 1, 1, 1, 1});
+  const auto held = [&](const torch::Tensor& stream, size_t joints_in_stream) {
+    const torch::Tensor x = stream.reshape({B, T, P, static_cast<int64_t>(joints_in_stream), 6});
+    const torch::Tensor mean = (x * m.view({B, T, 1, 1, 1})).sum(1, /*keepdim=*/true) / steps;
+    return mean.expand_as(x);
+  };
+  const torch::Tensor body = held(in.body, body_index.size());
+  const torch::Tensor hand = in.hand.defined() ? held(in.hand, hand_index.size()) : torch::Tensor();
+  const torch::Tensor pred = JointsFromRotations(StreamsToSkeleton(body, hand, body_index, hand_index),
+                                                 target.offsets, parents);
+  const torch::Tensor bi =
+      torch::tensor(std::vector<int64_t>(body_index.begin(), body_index.end()), torch::TensorOptions().dtype(torch::kInt64));
+  const torch::Tensor diff = (pred.index_select(3, bi) - joints.index_select(3, bi)).abs().reshape({B, T, -1});
+  const torch::Tensor sum = (diff * m.unsqueeze(-1)).sum({1, 2}).to(torch::kFloat64);
+  const torch::Tensor count = (m.sum(1) * static_cast<double>(diff.size(2))).to(torch::kFloat64);
+  return torch::stack({sum, count}, 1);
+}
+
 }  // namespace dsag::model

@@ -122,4 +122,13 @@ DsagLoss ComputeLoss(const DsagConfig& config, const DsagInput& in, const DsagOu
                      const std::vector<int>& body_index, const std::vector<int>& hand_index,
                      const std::vector<int>& leg_joints);
 
+// The 3D body term (ComputeLoss's "3d") of a motionless prediction: each
+// sequence's local 6D averaged over its valid steps, held for every step.
+// Per row: (B, 2) float64 of [sum of |error| over the valid steps' body
+// joint coordinates, their count], so any set of rows pools as the loss does.
+// A generator that reconstructs no better than this has learned poses, not
+// motion (the static-pose plateau of docs/BENCHMARKS.md).
+torch::Tensor StaticPoseError3d(const DsagInput& in, const DsagTarget& target, const std::vector<int>& parents,
+                                const std::vector<int>& body_index, const std::vector<int>& hand_index);
+
 }  // namespace dsag::model

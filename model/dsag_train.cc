@@ -93,8 +93,10 @@ nlohmann::ordered_json LogJson(const std::vector<EpochRow>& log) {
   for (const auto& e : log) {
     nlohmann::ordered_json terms = nlohmann::ordered_json::object();
     for (const auto& [k, v] : e.terms) terms[k] = v;
-    a.push_back({{"epoch", e.epoch}, {"lr", e.lr}, {"loss", e.loss}, {"terms", terms},
-                 {"seconds", e.seconds}, {"samples_per_second", e.samples_per_second}});
+    a.push_back({{"epoch", e.epoch}, {"lr", e.lr}, {"loss", e.loss}, {"terms", terms}});
+    if (std::isfinite(e.static_3d)) a.back()["static_3d"] = e.static_3d;
+    a.back()["seconds"] = e.seconds;
+    a.back()["samples_per_second"] = e.samples_per_second;
   }
   return a;
 }
@@ -107,6 +109,7 @@ std::vector<EpochRow> LogFromJson(const nlohmann::ordered_json& a) {
     e.lr = r.at("lr").get<double>();
     e.loss = r.at("loss").get<double>();
     for (const auto& [k, v] : r.at("terms").items()) e.terms.emplace_back(k, v.get<double>());
+    if (r.contains("static_3d")) e.static_3d = r.at("static_3d").get<double>();
     e.seconds = r.at("seconds").get<double>();
     e.samples_per_second = r.at("samples_per_second").get<double>();
     log.push_back(e);
@@ -118,10 +121,11 @@ void WriteTrainCsv(const std::string& path, const std::vector<EpochRow>& log) {
   std::string text = "epoch,lr,loss";
   if (!log.empty())
     for (const auto& [k, v] : log[0].terms) text += "," + k;
-  text += ",seconds,samples_per_second\n";
+  text += ",static_3d,seconds,samples_per_second\n";
   for (const auto& e : log) {
     text += fmt::format("{},{:.6g},{:.6f}", e.epoch, e.lr, e.loss);
     for (const auto& [k, v] : log[0].terms) text += fmt::format(",{:.6f}", e.Term(k));
+    text += fmt::format(",{:.6f}", e.static_3d);
     text += fmt::format(",{:.3f},{:.3f}\n", e.seconds, e.samples_per_second);
   }
   formats::WriteFileAtomic(path, text);
@@ -134,6 +138,15 @@ DsagConfig ConfigFromYaml(const std::string& yaml, const std::string& source) {
   binder.LoadString(yaml, source);
   if (const std::string why = c.Check(); !why.empty()) throw core::InputError(source, "config", why);
   return c;
+}
+
+// Every key of a config, defaults included: configs written before a key
+// existed compare equal to today's with that key at its default.
+std::string CanonicalYaml(const DsagConfig& config) {
+  DsagConfig c = config;
+  formats::ConfigBinder b;
+  c.Bind(&b);
+  return b.Dump();
 }
 
 }  // namespace
@@ -339,7 +352,7 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
 
   GeneratorInfo info;
   info.config = c;
-  info.config_yaml = r.config_yaml;
+  info.config_yaml = CanonicalYaml(c);
   info.skeleton = r.skeleton;
   info.class_names = r.class_names;
   info.class_source_ids = r.class_source_ids;
@@ -391,8 +404,8 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
       throw core::InputError(last, "", "--resume: no checkpoint of an earlier run in " + r.out_dir);
     LoadedGenerator prev = LoadGenerator(last);
     if (prev.info.dataset_checksum != info.dataset_checksum ||
-        formats::YamlWithoutKey(prev.info.config_yaml, "epochs") !=
-            formats::YamlWithoutKey(info.config_yaml, "epochs"))
+        formats::YamlWithoutKey(CanonicalYaml(prev.info.config), "epochs") !=
+            formats::YamlWithoutKey(CanonicalYaml(c), "epochs"))
       throw core::InputError(classifier::SidecarPath(last), "training",
                              "--resume: the checkpoint was trained on other data or another config");
     classifier::ImportState(*net, classifier::ExportState(*prev.net), last);
@@ -438,6 +451,10 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
   bar_options.total = batches * (stop - start);
   if (!main_rank) bar_options.mode = core::ProgressBarOptions::Mode::kOff;
   core::ProgressBar bar(bar_options);
+  // Each training sequence's static-pose error (StaticPoseError3d: sum,
+  // count), from the first batch that holds it: the plateau's reference.
+  std::vector<double> static_sum(static_cast<size_t>(data.n), 0.0), static_count(static_cast<size_t>(data.n), 0.0);
+  std::vector<uint8_t> static_known(static_cast<size_t>(data.n), 0);
   for (int epoch = start; epoch < stop; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     // Each rank draws its own posterior noise (rank 0: a one-process run's).
@@ -453,7 +470,7 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
     if (world > 1) order = core::ShardOfRank(order, rank, world);
     net->train();
     std::vector<std::pair<std::string, double>> sums;
-    double loss_sum = 0;
+    double loss_sum = 0, static_weighted = 0;
     int64_t seen = 0;
     std::vector<std::vector<int64_t>> batch_items;
     for (int64_t k = 0; k < batches; ++k) {
@@ -471,6 +488,27 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
       const DsagOutput out = net->Forward(batch.in);
       const DsagLoss loss = ComputeLoss(c, batch.in, out, batch.target, r.skeleton.parents,
                                         data.layout.body, data.layout.hand, data.layout.legs);
+      if (c.loss_3d) {
+        bool missing = false;
+        for (int64_t i : items) missing = missing || !static_known[static_cast<size_t>(i)];
+        if (missing) {
+          const torch::Tensor e = StaticPoseError3d(batch.in, batch.target, r.skeleton.parents, data.layout.body,
+                                                    data.layout.hand);
+          const auto a = e.accessor<double, 2>();
+          for (size_t q = 0; q < items.size(); ++q) {
+            const auto i = static_cast<size_t>(items[q]);
+            static_sum[i] = a[static_cast<int64_t>(q)][0];
+            static_count[i] = a[static_cast<int64_t>(q)][1];
+            static_known[i] = 1;
+          }
+        }
+        double sum = 0, count = 0;  // pooled over the batch, as the "3d" term
+        for (int64_t i : items) {
+          sum += static_sum[static_cast<size_t>(i)];
+          count += static_count[static_cast<size_t>(i)];
+        }
+        static_weighted += (count > 0 ? sum / count : 0.0) * static_cast<double>(items.size());
+      }
       loss.total.backward();
       // The step's loss rides along with the gradients: every rank sees the
       // mean and stops together on a non-finite one.
@@ -497,18 +535,20 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
     }
     if (world > 1) {
       // The epoch's means over every rank's rows.
-      std::vector<double> v = {loss_sum, static_cast<double>(seen)};
+      std::vector<double> v = {loss_sum, static_cast<double>(seen), static_weighted};
       for (const auto& [name, x] : sums) v.push_back(x);
       v = group->Sum(v);
       loss_sum = v[0];
       seen = static_cast<int64_t>(v[1]);
-      for (size_t q = 0; q < sums.size(); ++q) sums[q].second = v[2 + q];
+      static_weighted = v[2];
+      for (size_t q = 0; q < sums.size(); ++q) sums[q].second = v[3 + q];
     }
     EpochRow e;
     e.epoch = epoch + 1;
     e.lr = lr;
     e.loss = loss_sum / static_cast<double>(seen);
     for (auto& [name, v] : sums) e.terms.emplace_back(name, v / static_cast<double>(seen));
+    if (c.loss_3d) e.static_3d = static_weighted / static_cast<double>(seen);
     e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     e.samples_per_second = static_cast<double>(seen) / e.seconds;
     result.log.push_back(e);
@@ -521,21 +561,24 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
   return result;
 }
 
-// The effective config's YAML with `seed` set (every other key as given).
-std::string YamlWithSeed(const DsagConfig& config, int seed) {
-  DsagConfig c = config;
-  c.seed = seed;
-  formats::ConfigBinder b;
-  c.Bind(&b);
-  return b.Dump();
-}
-
 // A restart candidate's score: its mean training loss over its last (up to) 10 epochs.
 double CandidateScore(const std::vector<EpochRow>& log) {
   const size_t n = std::min<size_t>(10, log.size());
   double sum = 0;
   for (size_t k = log.size() - n; k < log.size(); ++k) sum += log[k].loss;
   return n ? sum / static_cast<double>(n) : std::numeric_limits<double>::infinity();
+}
+
+// A restart candidate's "3d" term over the static mean poses' over its last
+// (up to) 10 epochs: near 1 on the static-pose plateau; NaN without a 3D term.
+double CandidateMotionRatio(const std::vector<EpochRow>& log) {
+  const size_t n = std::min<size_t>(10, log.size());
+  double fit = 0, still = 0;
+  for (size_t k = log.size() - n; k < log.size(); ++k) {
+    fit += log[k].Term("3d");
+    still += log[k].static_3d;
+  }
+  return n && still > 0 ? fit / still : std::numeric_limits<double>::quiet_NaN();
 }
 
 void CopyFileAtomic(const fs::path& from, const fs::path& to) {
@@ -583,7 +626,8 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
     try {
       const nlohmann::json j = nlohmann::json::parse(bytes.begin(), bytes.end());
       chosen = j.at("chosen_seed").get<int>();
-      if (chosen < c.seed || chosen >= c.seed + c.restarts) throw std::out_of_range("not one of the candidates");
+      if (chosen < c.seed || chosen >= c.seed + c.restarts + c.restart_more)
+        throw std::out_of_range("not one of the candidates");
     } catch (const std::exception& e) {
       throw core::InputError(chosen_path.string(), "chosen_seed",
                              std::string("--resume: not a restart record of this config: ") + e.what());
@@ -591,40 +635,71 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
     spdlog::info("resuming the restart with seed {} (chosen earlier, {})", chosen, chosen_path.string());
   } else {
     nlohmann::ordered_json candidates = nlohmann::ordered_json::array();
-    double best = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < c.restarts; ++k) {
+    double best = std::numeric_limits<double>::infinity(), best_moving = best;
+    int chosen_moving = -1;
+    // Without a 3D term there is no plateau test, and no further candidates.
+    const int most = c.restarts + (c.loss_3d ? c.restart_more : 0);
+    for (int k = 0; k < most; ++k) {
+      if (k >= c.restarts && chosen_moving >= 0) break;
+      if (k == c.restarts)
+        spdlog::info("restarts: none of the {} candidates has left the static-pose plateau (3D term below {} of "
+                     "the static mean poses'); trying up to {} more",
+                     c.restarts, c.restart_escape, c.restart_more);
       TrainRequest cand = base;
       cand.config.seed = c.seed + k;
-      cand.config_yaml = YamlWithSeed(c, cand.config.seed);
       cand.out_dir = (restarts / fmt::format("seed_{}", cand.config.seed)).string();
       cand.stop_after = std::min(c.restart_epochs, c.epochs);  // restart_epochs >= epochs: best of full runs
       cand.resume = r.resume && fs::exists(fs::path(cand.out_dir) / "last.pt");
       if (main_rank) fs::create_directories(cand.out_dir);
-      spdlog::info("restart {} of {}: seed {}, {} epochs", k + 1, c.restarts, cand.config.seed, c.restart_epochs);
+      spdlog::info("restart {} of {}: seed {}, {} epochs", k + 1, k < c.restarts ? c.restarts : most,
+                   cand.config.seed, c.restart_epochs);
       const TrainResult t = TrainOne(cand, data, nullptr);
-      const double score = CandidateScore(t.log);
-      candidates.push_back({{"seed", cand.config.seed}, {"loss_last_10_epochs", score}, {"dir", cand.out_dir}});
+      const double score = CandidateScore(t.log), ratio = CandidateMotionRatio(t.log);
+      const bool moving = ratio < c.restart_escape;  // false for NaN
+      candidates.push_back({{"seed", cand.config.seed},
+                            {"loss_last_10_epochs", score},
+                            {"3d_over_static_last_10_epochs", std::isfinite(ratio) ? nlohmann::ordered_json(ratio)
+                                                                                   : nlohmann::ordered_json()},
+                            {"left_static_plateau", moving},
+                            {"dir", cand.out_dir}});
+      spdlog::info("restart seed {}: loss {:.4f}, 3D term {:.3f} of the static mean poses'{}", cand.config.seed,
+                   score, ratio, moving ? "" : " (on the static-pose plateau)");
       // Ties and NaN go to the earlier seed.
       if (score < best) {
         best = score;
         chosen = cand.config.seed;
       }
+      if (moving && score < best_moving) {
+        best_moving = score;
+        chosen_moving = cand.config.seed;
+      }
+    }
+    if (chosen_moving >= 0) {
+      chosen = chosen_moving;
+      best = best_moving;
+    } else if (c.loss_3d) {
+      spdlog::warn("restarts: no candidate left the static-pose plateau in {} epochs; its samples may barely move "
+                   "(more restarts, restart_more or restart_epochs)",
+                   c.restart_epochs);
     }
     if (chosen < 0) chosen = c.seed;
-    spdlog::info("restarts: seed {} has the lowest training loss ({:.4f}); it trains on to epoch {}", chosen, best,
-                 c.epochs);
+    spdlog::info("restarts: seed {} has the lowest training loss ({:.4f}){}; it trains on to epoch {}", chosen, best,
+                 chosen_moving >= 0 ? " of those off the plateau" : "", c.epochs);
     if (main_rank) {
-      const nlohmann::ordered_json record = {{"restart_epochs", c.restart_epochs},
-                                             {"criterion", "mean training loss over the last 10 epochs"},
-                                             {"candidates", candidates},
-                                             {"chosen_seed", chosen}};
+      const nlohmann::ordered_json record = {
+          {"restart_epochs", c.restart_epochs},
+          {"restart_escape", c.restart_escape},
+          {"criterion",
+           "the lowest mean training loss over the last 10 epochs among the candidates off the static-pose plateau "
+           "(3D term below restart_escape times the static mean poses'), of all candidates when none is"},
+          {"candidates", candidates},
+          {"chosen_seed", chosen}};
       core::WriteFileAtomic(chosen_path.string(), record.dump(2) + "\n");
     }
   }
   const fs::path from = restarts / fmt::format("seed_{}", chosen);
   TrainRequest main = base;
   main.config.seed = chosen;
-  main.config_yaml = YamlWithSeed(c, chosen);
   main.resume = true;
   if (main_rank && !(r.resume && fs::exists(dir / "last.pt") && fs::exists(dir / "last.optim.pt"))) {
     // The candidate's state continues in RUN: its weights, optimiser, log.

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -33,7 +34,7 @@ using classifier::ProcessGroup;
 
 struct GeneratorInfo {
   DsagConfig config;
-  std::string config_yaml;  // the effective config as given (for --resume checks)
+  std::string config_yaml;  // every key of the config trained (CanonicalYaml)
   core::Skeleton skeleton;
   std::vector<std::string> class_names;
   std::vector<int> class_source_ids;
@@ -92,7 +93,6 @@ struct TrainRequest {
   double fps = 30;
   std::string data_path, split, dataset_checksum;
   DsagConfig config;
-  std::string config_yaml;
   std::string out_dir;
   bool resume = false;
   std::string init_from;  // a state_dict to start from (strict names and shapes)
@@ -128,6 +128,9 @@ struct EpochRow {
   int epoch = 0;  // 1-based
   double lr = 0, loss = 0, seconds = 0, samples_per_second = 0;
   std::vector<std::pair<std::string, double>> terms;
+  // The "3d" term a motionless prediction would score on the epoch's batches
+  // (StaticPoseError3d; NaN without the 3D loss or in logs before it).
+  double static_3d = std::numeric_limits<double>::quiet_NaN();
   // The value of loss term `name`; NaN when this epoch has no such term.
   double Term(const std::string& name) const;
 };

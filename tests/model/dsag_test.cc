@@ -266,6 +266,45 @@ double Step(DsagNet& net, torch::optim::Optimizer& opt, const Fixture& f, const 
   return l.total.item<double>();
 }
 
+TEST(DsagTrain, TheStaticPoseErrorIsTheLossOfTheHeldMeanPose) {
+  Fixture f(Builtin("tiny"));
+  auto [in, t] = FixedBatch(f);
+  const int64_t B = f.x.n, T = f.config.frames, P = f.config.actors;
+  const auto& L = f.x.layout;
+  const torch::Tensor e = StaticPoseError3d(in, t, f.data.skeleton.parents, L.body, L.hand);
+  ASSERT_EQ(e.sizes(), torch::IntArrayRef({B, 2}));
+  // Each row counts its valid steps' body coordinates.
+  const torch::Tensor steps = t.mask.to(torch::kFloat64).sum(1);
+  EXPECT_TRUE(torch::allclose(e.select(1, 1), steps * static_cast<double>(P * L.body.size() * 3)));
+  // The pooled rows are ComputeLoss's "3d" term of an output that holds each
+  // sequence's mean 6D over its valid steps.
+  const torch::Tensor m = t.mask.to(torch::kFloat32).view({B, T, 1, 1, 1});
+  const auto hold = [&](const torch::Tensor& x, size_t joints) {
+    const torch::Tensor v = x.reshape({B, T, P, static_cast<int64_t>(joints), 6});
+    return ((v * m).sum(1, true) / m.sum(1, true)).expand_as(v).contiguous();
+  };
+  DsagOutput o;
+  o.body = hold(in.body, L.body.size());
+  o.hand = hold(in.hand, L.hand.size());
+  o.duration = in.duration;
+  DsagConfig c = f.config;
+  c.loss_rotation = false;
+  const DsagLoss loss = ComputeLoss(c, in, o, t, f.data.skeleton.parents, L.body, L.hand, L.legs);
+  ASSERT_EQ(loss.terms.at(0).first, "3d");
+  const double pooled = (e.select(1, 0).sum() / e.select(1, 1).sum()).item<double>();
+  EXPECT_NEAR(pooled, loss.terms.at(0).second.item<double>(), 1e-6);
+  EXPECT_GT(pooled, 0.005);  // the tiny data move
+  // A sequence that holds one pose scores 0.
+  DsagInput still = in;
+  still.body = hold(in.body, L.body.size()).reshape(in.body.sizes());
+  still.hand = hold(in.hand, L.hand.size()).reshape(in.hand.sizes());
+  DsagTarget still_t = t;
+  still_t.joints = JointsFromRotations(StreamsToSkeleton(o.body, o.hand, L.body, L.hand), t.offsets,
+                                       f.data.skeleton.parents);
+  const torch::Tensor zero = StaticPoseError3d(still, still_t, f.data.skeleton.parents, L.body, L.hand);
+  EXPECT_LT(zero.select(1, 0).abs().max().item<double>(), 1e-3);
+}
+
 TEST(DsagTrain, OneStepLowersTheLossAndTheTinyConfigOverfits) {
   Fixture f(Builtin("tiny"));
   torch::manual_seed(1);
@@ -503,7 +542,6 @@ TrainRequest Request(const std::string& out, int epochs) {
   r.config = Builtin("tiny", &yaml);
   r.config.epochs = epochs;
   r.config.batch_size = 4;
-  r.config_yaml = yaml;
   r.out_dir = out;
   return r;
 }
@@ -628,6 +666,7 @@ TEST(DsagTrain, RestartsKeepTheLowestLossSeedAndEqualItsUninterruptedRun) {
   TrainRequest r = Request(dir.File("run"), 3);
   r.config.seed = 5;
   r.config.restarts = 3;
+  r.config.restart_more = 0;
   r.config.restart_epochs = 2;
   const TrainResult result = TrainGenerator(r);
   ASSERT_EQ(result.log.size(), 3u);
@@ -671,6 +710,64 @@ TEST(DsagTrain, RestartsKeepTheLowestLossSeedAndEqualItsUninterruptedRun) {
   EXPECT_THROW(TrainGenerator(init), core::UsageError);
   r.config.restarts = 0;
   EXPECT_NE(r.config.Check().find("restarts"), std::string::npos);
+}
+
+TEST(DsagTrain, RestartsTryMoreCandidatesWhileNoneHasLeftTheStaticPlateau) {
+  testing::TempDir dir;
+  const auto run = [&](const std::string& name, double escape, int seed) {
+    fs::create_directories(dir.File(name));
+    TrainRequest r = Request(dir.File(name), 3);
+    r.config.seed = seed;
+    r.config.restarts = 2;
+    r.config.restart_more = 2;
+    r.config.restart_epochs = 2;
+    r.config.restart_escape = escape;
+    const TrainResult result = TrainGenerator(r);
+    EXPECT_EQ(result.log.size(), 3u);
+    for (const auto& e : result.log) EXPECT_GT(e.static_3d, 0.005) << e.epoch;
+    const auto bytes = formats::ReadFileBytes(dir.File(name + "/restarts/chosen.json"));
+    return nlohmann::json::parse(bytes.begin(), bytes.end());
+  };
+  // No candidate can be off the plateau: every further one is tried, and
+  // the lowest loss of all four is kept.
+  const nlohmann::json none = run("none", 1e-9, 5);
+  ASSERT_EQ(none.at("candidates").size(), 4u);
+  double lowest = 1e300;
+  int lowest_seed = -1;
+  std::vector<double> ratio, loss;
+  for (const auto& c : none.at("candidates")) {
+    EXPECT_FALSE(c.at("left_static_plateau").get<bool>());
+    ratio.push_back(c.at("3d_over_static_last_10_epochs").get<double>());
+    loss.push_back(c.at("loss_last_10_epochs").get<double>());
+    EXPECT_GT(ratio.back(), 0.0);
+    if (c.at("loss_last_10_epochs").get<double>() < lowest) {
+      lowest = c.at("loss_last_10_epochs").get<double>();
+      lowest_seed = c.at("seed").get<int>();
+    }
+  }
+  EXPECT_EQ(none.at("chosen_seed").get<int>(), lowest_seed);
+  // Two neighbouring candidates, best where the one with the lower ratio
+  // has the higher loss, and a threshold between their ratios: only that
+  // one is off the plateau, so no further candidate is tried and it is kept.
+  int k = 0;
+  for (int q = 0; q < 3; ++q)
+    if ((ratio[q] < ratio[q + 1]) != (loss[q] < loss[q + 1])) k = q;
+  ASSERT_NE(ratio[k], ratio[k + 1]);
+  const int moving = ratio[k] < ratio[k + 1] ? 5 + k : 6 + k;
+  const nlohmann::json one = run("one", 0.5 * (ratio[k] + ratio[k + 1]), 5 + k);
+  ASSERT_EQ(one.at("candidates").size(), 2u);
+  EXPECT_EQ(one.at("chosen_seed").get<int>(), moving);
+  EXPECT_TRUE(one.at("candidates")[moving - 5 - k].at("left_static_plateau").get<bool>());
+  EXPECT_FALSE(one.at("candidates")[6 + k - moving].at("left_static_plateau").get<bool>());
+  // The same candidates score the same in both runs.
+  for (int q = 0; q < 2; ++q)
+    EXPECT_DOUBLE_EQ(one.at("candidates")[q].at("loss_last_10_epochs").get<double>(), loss[k + q]);
+  DsagConfig c = Request("x", 1).config;
+  c.restart_escape = 0;
+  EXPECT_NE(c.Check().find("restart_escape"), std::string::npos);
+  c.restart_escape = 0.75;
+  c.restart_more = 100;
+  EXPECT_NE(c.Check().find("restart_more"), std::string::npos);
 }
 
 TEST(TorchRuntime, ThreadsGoToLibtorchAndOpenBlasStaysSingleThreaded) {
