@@ -235,7 +235,8 @@ int RunDemo(int argc, char** argv) {
   app.add_option("--generator-epochs", generator_epochs, "Epochs of the generator")
       ->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--generator-restarts", generator_restarts,
-                 "Generator seeds tried for 150 epochs each; the lowest training loss trains on (1: none)")
+                 "Generator seeds tried for 150 epochs each (up to 3 more while none has left the static-pose "
+                 "plateau); the lowest training loss off the plateau trains on (1: none)")
       ->capture_default_str()->check(CLI::Range(1, 100));
   app.add_option("--out", out, "Output folder");
   app.add_flag("--json", json, "Print the report (report.json) on stdout instead of a text summary");
@@ -369,9 +370,18 @@ int RunDemo(int argc, char** argv) {
         if (fs::exists(run / "last.pt")) fs::remove(run / "last.pt");
         const model::TrainResult tr = model::TrainGenerator(r);
         WriteLossChart((run / "loss.png").string(), tr.log);
+        int candidates = 1;
+        if (const fs::path chosen = run / "restarts" / "chosen.json"; fs::exists(chosen)) {
+          const std::vector<uint8_t> bytes = formats::ReadFileBytes(chosen.string());
+          candidates = static_cast<int>(nlohmann::json::parse(bytes.begin(), bytes.end()).at("candidates").size());
+        }
+        const double motion = tr.log.empty() ? 0.0 : tr.log.back().Term("3d") / tr.log.back().static_3d;
         report["generator"] = nlohmann::ordered_json{{"out", (run / "last.pt").string()},
                                {"epochs", generator_epochs},
                                {"restarts", generator_restarts},
+                               {"restart_candidates", candidates},
+                               {"final_3d_over_static", std::isfinite(motion) ? nlohmann::ordered_json(motion)
+                                                                              : nlohmann::ordered_json()},
                                {"seed", model::LoadGenerator((run / "last.pt").string()).info.config.seed},
                                {"train_samples", tr.samples},
                                {"parameters", tr.parameters},

@@ -14,5 +14,5 @@ weight_kl: 0.01        # the paper's 0.1 collapses the posterior on the demo's 4
 duration_hidden: leaky # the release's ReLU left the duration decoder's two units dead or saturated: two lengths for six classes; docs/BENCHMARKS.md
 lr_step: 100         # halved once, at epoch 100 (StepLR steps only below epoch 170, as the release)
 lr_gamma: 0.5
-restart_more: 3        # with restarts (the demo's 3): up to 3 more candidates while none has left the static-pose plateau (docs/BENCHMARKS.md)
+restart_more: 3        # with restarts (the demo has 3): up to 3 more candidates while none has left the static-pose plateau by restart_epochs (3D term below restart_escape = 2 x holding each sequence's mean pose); docs/BENCHMARKS.md
 seed: 0

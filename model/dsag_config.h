@@ -78,10 +78,12 @@ struct DsagConfig {
   int restart_epochs = 150;
   // When none of the `restarts` candidates has left the static-pose plateau
   // (its 3D term over its last 10 epochs at or above restart_escape times
-  // the error of each sequence's static mean pose), up to `restart_more`
-  // further candidates are tried, one at a time, until one has.
+  // the error of holding each sequence's mean pose), up to `restart_more`
+  // further candidates are tried, one at a time, until one has. On the demo
+  // corpus the plateau sits at 2.26-2.28 times that error, and candidates
+  // that have left it at 1.4-1.5 times by epoch 150 (docs/BENCHMARKS.md).
   int restart_more = 0;
-  double restart_escape = 0.75;
+  double restart_escape = 2.0;
   int seed = 0;
 
   void Bind(formats::ConfigBinder* binder);

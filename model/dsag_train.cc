@@ -344,6 +344,43 @@ class EpochBatches {
   std::future<DsagData> pending_;
 };
 
+// Each training sequence's static-pose error (StaticPoseError3d), from the
+// first batch that holds it (the data do not change between epochs).
+class StaticPoseReference {
+ public:
+  StaticPoseReference(int64_t n, const std::vector<int>& parents, const StreamLayout& layout)
+      : sum_(static_cast<size_t>(n)), count_(static_cast<size_t>(n)), known_(static_cast<size_t>(n)),
+        parents_(parents), layout_(layout) {}
+
+  // The batch's error pooled over its rows, as ComputeLoss's "3d" term.
+  double BatchError(const std::vector<int64_t>& items, const TrainingBatch& batch) {
+    bool missing = false;
+    for (int64_t i : items) missing = missing || !known_[static_cast<size_t>(i)];
+    if (missing) {
+      const torch::Tensor e = StaticPoseError3d(batch.in, batch.target, parents_, layout_.body, layout_.hand);
+      const auto a = e.accessor<double, 2>();
+      for (size_t q = 0; q < items.size(); ++q) {
+        const auto i = static_cast<size_t>(items[q]);
+        sum_[i] = a[static_cast<int64_t>(q)][0];
+        count_[i] = a[static_cast<int64_t>(q)][1];
+        known_[i] = 1;
+      }
+    }
+    double sum = 0, count = 0;
+    for (int64_t i : items) {
+      sum += sum_[static_cast<size_t>(i)];
+      count += count_[static_cast<size_t>(i)];
+    }
+    return count > 0 ? sum / count : 0.0;
+  }
+
+ private:
+  std::vector<double> sum_, count_;
+  std::vector<uint8_t> known_;
+  const std::vector<int>& parents_;
+  const StreamLayout& layout_;
+};
+
 TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
                      const std::function<void(const EpochRow&)>& on_epoch) {
   const DsagConfig& c = r.config;
@@ -451,10 +488,7 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
   bar_options.total = batches * (stop - start);
   if (!main_rank) bar_options.mode = core::ProgressBarOptions::Mode::kOff;
   core::ProgressBar bar(bar_options);
-  // Each training sequence's static-pose error (StaticPoseError3d: sum,
-  // count), from the first batch that holds it: the plateau's reference.
-  std::vector<double> static_sum(static_cast<size_t>(data.n), 0.0), static_count(static_cast<size_t>(data.n), 0.0);
-  std::vector<uint8_t> static_known(static_cast<size_t>(data.n), 0);
+  StaticPoseReference still(data.n, r.skeleton.parents, data.layout);
   for (int epoch = start; epoch < stop; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     // Each rank draws its own posterior noise (rank 0: a one-process run's).
@@ -488,27 +522,7 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
       const DsagOutput out = net->Forward(batch.in);
       const DsagLoss loss = ComputeLoss(c, batch.in, out, batch.target, r.skeleton.parents,
                                         data.layout.body, data.layout.hand, data.layout.legs);
-      if (c.loss_3d) {
-        bool missing = false;
-        for (int64_t i : items) missing = missing || !static_known[static_cast<size_t>(i)];
-        if (missing) {
-          const torch::Tensor e = StaticPoseError3d(batch.in, batch.target, r.skeleton.parents, data.layout.body,
-                                                    data.layout.hand);
-          const auto a = e.accessor<double, 2>();
-          for (size_t q = 0; q < items.size(); ++q) {
-            const auto i = static_cast<size_t>(items[q]);
-            static_sum[i] = a[static_cast<int64_t>(q)][0];
-            static_count[i] = a[static_cast<int64_t>(q)][1];
-            static_known[i] = 1;
-          }
-        }
-        double sum = 0, count = 0;  // pooled over the batch, as the "3d" term
-        for (int64_t i : items) {
-          sum += static_sum[static_cast<size_t>(i)];
-          count += static_count[static_cast<size_t>(i)];
-        }
-        static_weighted += (count > 0 ? sum / count : 0.0) * static_cast<double>(items.size());
-      }
+      if (c.loss_3d) static_weighted += still.BatchError(items, batch) * static_cast<double>(items.size());
       loss.total.backward();
       // The step's loss rides along with the gradients: every rank sees the
       // mean and stops together on a non-finite one.
@@ -642,8 +656,8 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
     for (int k = 0; k < most; ++k) {
       if (k >= c.restarts && chosen_moving >= 0) break;
       if (k == c.restarts)
-        spdlog::info("restarts: none of the {} candidates has left the static-pose plateau (3D term below {} of "
-                     "the static mean poses'); trying up to {} more",
+        spdlog::info("restarts: none of the {} candidates has left the static-pose plateau (3D term below {} x "
+                     "that of holding each sequence's mean pose); trying up to {} more",
                      c.restarts, c.restart_escape, c.restart_more);
       TrainRequest cand = base;
       cand.config.seed = c.seed + k;
@@ -662,7 +676,8 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
                                                                                    : nlohmann::ordered_json()},
                             {"left_static_plateau", moving},
                             {"dir", cand.out_dir}});
-      spdlog::info("restart seed {}: loss {:.4f}, 3D term {:.3f} of the static mean poses'{}", cand.config.seed,
+      spdlog::info("restart seed {}: loss {:.4f}, 3D term {:.3f} x that of holding each sequence's mean pose{}",
+                   cand.config.seed,
                    score, ratio, moving ? "" : " (on the static-pose plateau)");
       // Ties and NaN go to the earlier seed.
       if (score < best) {

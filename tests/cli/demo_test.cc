@@ -58,6 +58,10 @@ TEST(DemoTest, RunsTheWholeChain) {
   EXPECT_EQ(j["synth"]["sequences"], 72);
   EXPECT_GT(j["classifier"]["test_samples"].get<int>(), 0);
   EXPECT_EQ(j["generator"]["epochs"], 2);
+  // Two epochs leave no candidate off the static-pose plateau: the three
+  // restarts and tiny's three more were tried.
+  EXPECT_EQ(j["generator"]["restart_candidates"], 6);
+  EXPECT_GT(j["generator"]["final_3d_over_static"].get<double>(), 2.0);
   EXPECT_GT(j["generator"]["train_samples"].get<int>(), 0);
   // As many generated sequences as the test split holds.
   EXPECT_EQ(j["generate"]["sequences"], j["classifier"]["test_samples"]);
