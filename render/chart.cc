@@ -14,7 +14,9 @@ namespace {
 const cv::Scalar kBg(255, 255, 255), kAxis(60, 60, 60), kGrid(225, 225, 225), kBar(180, 119, 31);
 // Tableau-like palette (BGR) for series.
 const cv::Scalar kPalette[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
-                               {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127}};
+                               {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127},
+                               {34, 189, 188},  {207, 190, 23}};
+constexpr size_t kColours = sizeof(kPalette) / sizeof(kPalette[0]);
 
 std::string FormatTick(double v) {
   char buf[32];
@@ -130,7 +132,7 @@ cv::Mat GroupedBarChart(const std::vector<std::string>& labels,
       const double left = x - 0.35 * w + bw * static_cast<double>(k);
       cv::rectangle(img, cv::Point(static_cast<int>(left), top),
                     cv::Point(static_cast<int>(left + bw) - (series.size() > 1 ? 1 : 0), base),
-                    series.size() == 1 ? kBar : kPalette[k % 8], -1);
+                    series.size() == 1 ? kBar : kPalette[k % kColours], -1);
     }
     const int y0 = f.plot.y + f.plot.height + 14;
     if (!rotate) {
@@ -153,7 +155,7 @@ cv::Mat GroupedBarChart(const std::vector<std::string>& labels,
     for (size_t k = 0; k < series.size(); ++k) {
       const int ly = f.plot.y + 16 + 18 * static_cast<int>(k);
       const int lx = f.plot.x + f.plot.width - 150;
-      cv::rectangle(img, {lx, ly - 9}, {lx + 14, ly + 1}, kPalette[k % 8], -1);
+      cv::rectangle(img, {lx, ly - 9}, {lx + 14, ly + 1}, kPalette[k % kColours], -1);
       PutText(&img, series[k].name, {lx + 20, ly});
     }
   return img;
@@ -184,7 +186,7 @@ cv::Mat LineChart(const std::vector<Series>& series, const ChartOptions& o) {
     PutText(&img, s, {x - TextWidth(s) / 2, f.plot.y + f.plot.height + 16});
   }
   for (size_t k = 0; k < series.size(); ++k) {
-    const cv::Scalar c = kPalette[k % 8];
+    const cv::Scalar c = kPalette[k % kColours];
     std::vector<cv::Point> pts;
     for (size_t i = 0; i < series[k].x.size(); ++i) {
       const double y = series[k].y[i];
