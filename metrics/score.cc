@@ -503,6 +503,13 @@ ScoreResult Score(const ScoreSide& real, const ScoreSide& generated,
         }
       }
       rep.accuracy = AccuracyOf(generated, gen_drawn);
+      rep.class_accuracy.assign(class_names.size(), std::nullopt);
+      for (const ClassCounts& k : result.classes) {
+        std::vector<int64_t> rows;
+        for (int64_t i : gen_drawn)
+          if (generated.classes[i] == k.index) rows.push_back(i);
+        if (!rows.empty()) rep.class_accuracy[k.index] = AccuracyOf(generated, rows);
+      }
       result.seconds_fid += Since(start);
       start = Clock::now();
       const uint32_t seed = static_cast<uint32_t>((o.seed + static_cast<uint64_t>(r)) & 0xffffffffu);

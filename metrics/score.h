@@ -124,6 +124,7 @@ struct ReplicationScores {
   std::optional<double> accuracy;
   std::vector<std::optional<double>> class_fid;  // per class of the common table
   std::vector<std::optional<double>> class_mmd_a;
+  std::vector<std::optional<double>> class_accuracy;  // of the class's drawn generated rows
 };
 
 struct ClassCounts {

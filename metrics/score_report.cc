@@ -137,7 +137,7 @@ ordered_json ScoreJson(const ScoreResult& r, const ScoreOptions& o,
     c["generated"] = k.generated;
     c["drawn"] = k.drawn;
     c["mmd_pairs"] = k.mmd_pairs;
-    std::vector<double> fid, mmd;
+    std::vector<double> fid, mmd, accuracy;
     bool fid_all = r.with_classifier;
     for (const ReplicationScores& rep : r.replications) {
       if (k.index < static_cast<int>(rep.class_fid.size()) && rep.class_fid[k.index])
@@ -146,11 +146,15 @@ ordered_json ScoreJson(const ScoreResult& r, const ScoreOptions& o,
         fid_all = false;
       if (k.index < static_cast<int>(rep.class_mmd_a.size()) && rep.class_mmd_a[k.index])
         mmd.push_back(*rep.class_mmd_a[k.index]);
+      if (k.index < static_cast<int>(rep.class_accuracy.size()) && rep.class_accuracy[k.index])
+        accuracy.push_back(*rep.class_accuracy[k.index]);
     }
     c["fid"] = fid_all && !fid.empty() ? ordered_json(Mean(fid)) : ordered_json(nullptr);
     c["mmd_a"] = mmd.size() == r.replications.size() && !mmd.empty() ? ordered_json(Mean(mmd))
                                                                        : ordered_json(nullptr);
     c["fid_rank_deficient"] = k.fid_rank_deficient;
+    c["accuracy"] = accuracy.size() == r.replications.size() && !accuracy.empty() ? ordered_json(Mean(accuracy))
+                                                                                  : ordered_json(nullptr);
     classes.push_back(c);
   }
   j["classes"] = classes;
@@ -218,16 +222,17 @@ std::string ScoreCsv(const nlohmann::json& j) {
 }
 
 std::string PerClassCsv(const nlohmann::json& j) {
-  std::string out = "index,name,real,generated,drawn,mmd_pairs,fid,mmd_a,fid_rank_deficient\n";
+  std::string out = "index,name,real,generated,drawn,mmd_pairs,fid,mmd_a,fid_rank_deficient,accuracy\n";
   auto num = [](const nlohmann::json& v) {
     return v.is_null() ? std::string() : fmt::format("{:.17g}", v.get<double>());
   };
   for (const auto& c : j.at("classes"))
-    out += fmt::format("{},{},{},{},{},{},{},{},{}\n", c.at("index").get<int>(),
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", c.at("index").get<int>(),
                        Csv(c.at("name").get<std::string>()), c.at("real").get<int64_t>(),
                        c.at("generated").get<int64_t>(), c.at("drawn").get<int64_t>(),
                        c.at("mmd_pairs").get<int64_t>(), num(c.at("fid")), num(c.at("mmd_a")),
-                       c.at("fid_rank_deficient").get<bool>() ? 1 : 0);
+                       c.at("fid_rank_deficient").get<bool>() ? 1 : 0,
+                       c.contains("accuracy") ? num(c.at("accuracy")) : std::string());
   return out;
 }
 

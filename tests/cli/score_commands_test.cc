@@ -130,6 +130,10 @@ TEST_F(ScoreCommandsTest, AgreesWithNumpyScipyOnTheSameFeaturesAndDraws) {
   EXPECT_EQ(m["classes"].size(), 3u);
   EXPECT_EQ(m["classes"][0]["drawn"], 3);
   EXPECT_EQ(m["classes"][0]["mmd_pairs"], 3);
+  for (const auto& c : m["classes"]) {
+    EXPECT_GE(c["accuracy"].get<double>(), 0.0);
+    EXPECT_LE(c["accuracy"].get<double>(), 1.0);
+  }
   EXPECT_EQ(m["classifier"]["arch"], "ctrgcn-lite");
   EXPECT_EQ(m["inputs"]["class_names"][2], "shake hands");
   // 6 generated per class, 3 drawn: replications differ.

@@ -81,6 +81,14 @@ TEST(ScoreTest, PerClassPresetDrawsTheCountAndPairsTheSmallerOne) {
   EXPECT_EQ(r.classes[0].mmd_pairs, 4);
   EXPECT_EQ(r.classes[1].mmd_pairs, 5);
   EXPECT_TRUE(r.classes[0].fid_rank_deficient);  // 4 samples, 4 feature dimensions
+  // Per class, accuracy is over the class's drawn rows: weighted by the
+  // draws, the classes give the replication's accuracy.
+  for (const ReplicationScores& rep : r.replications) {
+    ASSERT_EQ(rep.class_accuracy.size(), 2u);
+    double weighted = 0;
+    for (const ClassCounts& k : r.classes) weighted += *rep.class_accuracy[k.index] * static_cast<double>(k.drawn);
+    EXPECT_NEAR(weighted / 10.0, *rep.accuracy, 1e-12);
+  }
   ASSERT_EQ(r.draws.size(), 3u);
   EXPECT_EQ(r.draws[0].generated.size(), 10u);
   EXPECT_EQ(r.draws[0].mmd_real.size(), 9u);
