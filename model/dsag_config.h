@@ -81,7 +81,7 @@ struct DsagConfig {
   // the error of holding each sequence's mean pose), up to `restart_more`
   // further candidates are tried, one at a time, until one has. On the demo
   // corpus the plateau sits at 2.26-2.28 times that error, and candidates
-  // that have left it at 1.4-1.5 times by epoch 150 (docs/BENCHMARKS.md).
+  // that have left it at 1.4-1.7 times by epoch 150 (docs/BENCHMARKS.md).
   int restart_more = 0;
   double restart_escape = 2.0;
   int seed = 0;
