@@ -101,7 +101,8 @@ std::string DsagConfig::Check() const {
   if (noise_warmup < 0 || noise_warmup > 100000) return "noise_warmup must be in 0..100000";
   if (restarts < 1 || restarts > 100) return "restarts must be in 1..100";
   if (restart_epochs < 1 || restart_epochs > 100000) return "restart_epochs must be in 1..100000";
-  if (restart_more < 0 || restarts + restart_more > 100) return "restart_more must be in 0..100 - restarts";
+  if (restart_more < 0 || restarts + restart_more > 100)
+    return "restart_more must be in 0.." + std::to_string(100 - restarts) + " (restarts + restart_more at most 100)";
   if (!(restart_escape > 0 && std::isfinite(restart_escape))) return "restart_escape must be positive";
   if (seed < 0) return "seed must be >= 0";
   return "";
