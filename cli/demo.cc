@@ -375,7 +375,8 @@ int RunDemo(int argc, char** argv) {
           const std::vector<uint8_t> bytes = formats::ReadFileBytes(chosen.string());
           candidates = static_cast<int>(nlohmann::json::parse(bytes.begin(), bytes.end()).at("candidates").size());
         }
-        const double motion = tr.log.empty() ? 0.0 : tr.log.back().Term("3d") / tr.log.back().static_3d;
+        const double motion =
+            tr.log.empty() ? std::nan("") : tr.log.back().Term("3d") / tr.log.back().static_3d;
         report["generator"] = nlohmann::ordered_json{{"out", (run / "last.pt").string()},
                                {"epochs", generator_epochs},
                                {"restarts", generator_restarts},

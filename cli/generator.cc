@@ -314,7 +314,8 @@ void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>&
     }
     series.push_back(s);
   }
-  render::Series still{"3d of static poses", {}, {}};  // the plateau a "3d" term near it sits on
+  // The static-pose reference: a "3d" term far above it is the plateau.
+  render::Series still{"3d of static poses", {}, {}};
   for (const auto& e : log) {
     still.x.push_back(e.epoch);
     still.y.push_back(e.static_3d);

@@ -10,6 +10,11 @@ namespace F = torch::nn::functional;
 
 torch::Tensor Swish(const torch::Tensor& x) { return x * torch::sigmoid(x); }
 
+// Joint indices as an int64 tensor for index_select.
+torch::Tensor IndexTensor(const std::vector<int>& v) {
+  return torch::tensor(std::vector<int64_t>(v.begin(), v.end()), torch::TensorOptions().dtype(torch::kInt64));
+}
+
 // The release's BasicBlock / BasicBlockTranspose: conv1, bn1, conv2, bn2 and
 // a shortcut (conv, bn). BasicBlock's forward never calls bn1 and bn2 (they
 // stay in the state_dict, untouched); the transposed block does.
@@ -536,15 +541,12 @@ DsagLoss ComputeLoss(const DsagConfig& c, const DsagInput& in, const DsagOutput&
   const torch::Tensor full = StreamsToSkeleton(out.body, out.hand, body_index, hand_index);
   if (c.loss_3d) {
     const torch::Tensor pred = JointsFromRotations(full, target.offsets, parents);
-    const auto idx = [](const std::vector<int>& v) {
-      return torch::tensor(std::vector<int64_t>(v.begin(), v.end()), torch::TensorOptions().dtype(torch::kInt64));
-    };
-    const torch::Tensor bi = idx(body_index);
+    const torch::Tensor bi = IndexTensor(body_index);
     const torch::Tensor l3d = masked(pred.index_select(3, bi), target.joints.index_select(3, bi));
     loss.terms.emplace_back("3d", l3d);
     pose = pose + l3d;
     if (!hand_index.empty()) {
-      const torch::Tensor hi = idx(hand_index);
+      const torch::Tensor hi = IndexTensor(hand_index);
       const torch::Tensor l3h = masked(pred.index_select(3, hi), target.joints.index_select(3, hi));
       loss.terms.emplace_back("3d_hand", l3h);
       pose = pose + l3h;
@@ -556,8 +558,7 @@ DsagLoss ComputeLoss(const DsagConfig& c, const DsagInput& in, const DsagOutput&
     loss.terms.emplace_back("6d", l6d);
     pose = pose + c.weight_6d * l6d;
     if (!leg_joints.empty()) {
-      const torch::Tensor li = torch::tensor(std::vector<int64_t>(leg_joints.begin(), leg_joints.end()),
-                                             torch::TensorOptions().dtype(torch::kInt64));
+      const torch::Tensor li = IndexTensor(leg_joints);
       const torch::Tensor diff = (out.body.index_select(3, li) - body_true.index_select(3, li)).abs().reshape({B, T, -1});
       const torch::Tensor mm = m.unsqueeze(-1).expand_as(diff);
       const torch::Tensor per = (diff * mm).sum({1, 2}) / (mm.sum({1, 2}) + 1e-7);
@@ -606,8 +607,7 @@ torch::Tensor StaticPoseError3d(const DsagInput& in, const DsagTarget& target, c
   const torch::Tensor hand = in.hand.defined() ? held(in.hand, hand_index.size()) : torch::Tensor();
   const torch::Tensor pred = JointsFromRotations(StreamsToSkeleton(body, hand, body_index, hand_index),
                                                  target.offsets, parents);
-  const torch::Tensor bi =
-      torch::tensor(std::vector<int64_t>(body_index.begin(), body_index.end()), torch::TensorOptions().dtype(torch::kInt64));
+  const torch::Tensor bi = IndexTensor(body_index);
   const torch::Tensor diff = (pred.index_select(3, bi) - joints.index_select(3, bi)).abs().reshape({B, T, -1});
   const torch::Tensor sum = (diff * m.unsqueeze(-1)).sum({1, 2}).to(torch::kFloat64);
   const torch::Tensor count = (m.sum(1) * static_cast<double>(diff.size(2))).to(torch::kFloat64);

@@ -163,7 +163,7 @@ nlohmann::ordered_json ToJson(const GeneratorInfo& info) {
   nlohmann::ordered_json j;
   j["format"] = "dsag-generator";
   j["format_version"] = 1;
-  j["config"] = info.config_yaml;
+  j["config"] = CanonicalYaml(info.config);
   j["topology"] = info.skeleton.Id();
   j["parents"] = info.skeleton.parents;
   nlohmann::ordered_json classes = nlohmann::ordered_json::array();
@@ -195,8 +195,7 @@ GeneratorInfo GeneratorInfoFromJson(const nlohmann::ordered_json& j, const std::
     if (field("format").get<std::string>() != "dsag-generator")
       throw core::InputError(source, "format", "expected \"dsag-generator\"");
     GeneratorInfo info;
-    info.config_yaml = field("config").get<std::string>();
-    info.config = ConfigFromYaml(info.config_yaml, source + " (config)");
+    info.config = ConfigFromYaml(field("config").get<std::string>(), source + " (config)");
     info.skeleton = core::SkeletonFromId(field("topology").get<std::string>());
     if (field("parents").get<std::vector<int>>() != info.skeleton.parents)
       throw core::InputError(source, "parents", "do not match the " + info.skeleton.Id() + " skeleton");
@@ -389,7 +388,6 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
 
   GeneratorInfo info;
   info.config = c;
-  info.config_yaml = CanonicalYaml(c);
   info.skeleton = r.skeleton;
   info.class_names = r.class_names;
   info.class_source_ids = r.class_source_ids;
@@ -575,24 +573,28 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
   return result;
 }
 
+// The sum of `value` over a restart candidate's last (up to) 10 epochs.
+template <typename Value>
+double LastEpochsSum(const std::vector<EpochRow>& log, Value value) {
+  double sum = 0;
+  for (size_t k = log.size() - std::min<size_t>(10, log.size()); k < log.size(); ++k) sum += value(log[k]);
+  return sum;
+}
+
 // A restart candidate's score: its mean training loss over its last (up to) 10 epochs.
 double CandidateScore(const std::vector<EpochRow>& log) {
   const size_t n = std::min<size_t>(10, log.size());
-  double sum = 0;
-  for (size_t k = log.size() - n; k < log.size(); ++k) sum += log[k].loss;
-  return n ? sum / static_cast<double>(n) : std::numeric_limits<double>::infinity();
+  return n ? LastEpochsSum(log, [](const EpochRow& e) { return e.loss; }) / static_cast<double>(n)
+           : std::numeric_limits<double>::infinity();
 }
 
-// A restart candidate's "3d" term over the static mean poses' over its last
-// (up to) 10 epochs: near 1 on the static-pose plateau; NaN without a 3D term.
+// A restart candidate's "3d" term over the static-pose reference over the
+// same epochs (the plateau is well above 1: 2.26-2.28 on the demo corpus);
+// NaN without a 3D term.
 double CandidateMotionRatio(const std::vector<EpochRow>& log) {
-  const size_t n = std::min<size_t>(10, log.size());
-  double fit = 0, still = 0;
-  for (size_t k = log.size() - n; k < log.size(); ++k) {
-    fit += log[k].Term("3d");
-    still += log[k].static_3d;
-  }
-  return n && still > 0 ? fit / still : std::numeric_limits<double>::quiet_NaN();
+  const double fit = LastEpochsSum(log, [](const EpochRow& e) { return e.Term("3d"); });
+  const double still = LastEpochsSum(log, [](const EpochRow& e) { return e.static_3d; });
+  return !log.empty() && still > 0 ? fit / still : std::numeric_limits<double>::quiet_NaN();
 }
 
 void CopyFileAtomic(const fs::path& from, const fs::path& to) {
@@ -677,8 +679,7 @@ TrainResult TrainGenerator(const TrainRequest& r, const std::function<void(const
                             {"left_static_plateau", moving},
                             {"dir", cand.out_dir}});
       spdlog::info("restart seed {}: loss {:.4f}, 3D term {:.3f} x that of holding each sequence's mean pose{}",
-                   cand.config.seed,
-                   score, ratio, moving ? "" : " (on the static-pose plateau)");
+                   cand.config.seed, score, ratio, moving ? "" : " (on the static-pose plateau)");
       // Ties and NaN go to the earlier seed.
       if (score < best) {
         best = score;

@@ -34,7 +34,6 @@ using classifier::ProcessGroup;
 
 struct GeneratorInfo {
   DsagConfig config;
-  std::string config_yaml;  // every key of the config trained (CanonicalYaml)
   core::Skeleton skeleton;
   std::vector<std::string> class_names;
   std::vector<int> class_source_ids;
