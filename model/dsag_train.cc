@@ -12,6 +12,7 @@
 #include <future>
 #include <numeric>
 #include <random>
+#include <sstream>
 
 #include <unistd.h>
 
@@ -147,6 +148,23 @@ std::string CanonicalYaml(const DsagConfig& config) {
   formats::ConfigBinder b;
   c.Bind(&b);
   return b.Dump();
+}
+
+// The first config key (but epochs) whose value differs between a and b, as
+// "key: a-value vs b-value"; "" when none does.
+std::string FirstDifferentKey(const DsagConfig& a, const DsagConfig& b) {
+  std::istringstream x(formats::YamlWithoutKey(CanonicalYaml(a), "epochs")),
+      y(formats::YamlWithoutKey(CanonicalYaml(b), "epochs"));
+  const auto value = [](const std::string& line) {
+    const size_t hash = line.find("  #");
+    return line.substr(0, hash == std::string::npos ? line.size() : hash);
+  };
+  for (std::string p, q; std::getline(x, p) && std::getline(y, q);)
+    if (value(p) != value(q)) {
+      const size_t colon = p.find(':');
+      return value(p) + " vs" + (colon == std::string::npos ? " " + value(q) : value(q).substr(colon + 1));
+    }
+  return "";
 }
 
 }  // namespace
@@ -438,11 +456,13 @@ TrainResult TrainOne(const TrainRequest& r, const DsagData& data,
     if (!fs::exists(last) || !fs::exists(optim))
       throw core::InputError(last, "", "--resume: no checkpoint of an earlier run in " + r.out_dir);
     LoadedGenerator prev = LoadGenerator(last);
-    if (prev.info.dataset_checksum != info.dataset_checksum ||
-        formats::YamlWithoutKey(CanonicalYaml(prev.info.config), "epochs") !=
-            formats::YamlWithoutKey(CanonicalYaml(c), "epochs"))
-      throw core::InputError(classifier::SidecarPath(last), "training",
-                             "--resume: the checkpoint was trained on other data or another config");
+    if (prev.info.dataset_checksum != info.dataset_checksum)
+      throw core::InputError(classifier::SidecarPath(last), "dataset_checksum",
+                             "--resume: the checkpoint was trained on other data");
+    if (const std::string key = FirstDifferentKey(prev.info.config, c); !key.empty())
+      throw core::InputError(classifier::SidecarPath(last), "config",
+                             "--resume: the checkpoint was trained with another config (" + key +
+                                 " differs; --set it to the checkpoint's value to continue)");
     classifier::ImportState(*net, classifier::ExportState(*prev.net), last);
     torch::load(optimizer, optim);
     result.log = LogFromJson(prev.info.results.at("log"));

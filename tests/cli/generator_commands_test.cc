@@ -101,7 +101,7 @@ TEST_F(GeneratorCommands, TrainWritesTheRunFolder) {
   r = RunDsag({"train", "--data", data_, "--split", "xsub", "--config", "tiny", "--epochs", "4", "--set",
                "batch_size=8", "--out", dir_->File("run2"), "--resume", "-q"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("another config"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("another config (batch_size: 4 vs 8 differs"), std::string::npos) << r.err;
 }
 
 TEST_F(GeneratorCommands, LengthsLikeGiveEachSequenceItsCounterpartsLength) {
