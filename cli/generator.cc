@@ -307,11 +307,15 @@ void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>&
   series.push_back(total);
   for (const auto& [name, first] : log[0].terms) {
     render::Series s{name, {}, {}};
+    bool drawn = false;
     for (const auto& e : log) {
       s.x.push_back(e.epoch);
       const double v = e.Term(name);  // NaN where absent; a log axis has no place for 0
       s.y.push_back(v > 0 ? v : std::nan(""));
+      drawn = drawn || (v > 0 && std::isfinite(v));
     }
+    // E.g. "leg" on a corpus without leg classes: say why there is no line.
+    if (!drawn) s.name += " (0, not drawn)";
     series.push_back(s);
   }
   // The static-pose reference: a "3d" term far above it is the plateau.

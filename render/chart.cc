@@ -198,7 +198,9 @@ cv::Mat LineChart(const std::vector<Series>& series, const ChartOptions& o) {
     if (pts.size() == 1) cv::circle(img, pts[0], 3, c, -1, cv::LINE_AA);
     const int ly = f.plot.y + 16 + 18 * static_cast<int>(k);
     const int lx = f.plot.x + f.plot.width - 150;
-    cv::line(img, {lx, ly - 4}, {lx + 20, ly - 4}, c, 2, cv::LINE_AA);
+    // A series with nothing drawn keeps its legend row, without a colour
+    // sample that would point at a line that is not there.
+    if (!pts.empty()) cv::line(img, {lx, ly - 4}, {lx + 20, ly - 4}, c, 2, cv::LINE_AA);
     PutText(&img, series[k].name, {lx + 26, ly});
   }
   return img;

@@ -37,7 +37,9 @@ struct BarSeries {
 cv::Mat GroupedBarChart(const std::vector<std::string>& labels,
                         const std::vector<BarSeries>& series, const ChartOptions& options);
 
-// One polyline per series with a legend.
+// One polyline per series with a legend. A series with no drawable point
+// (every y non-finite, or not positive on a log axis) is named in the legend
+// without a colour sample.
 cv::Mat LineChart(const std::vector<Series>& series, const ChartOptions& options);
 
 // Tick values for an axis spanning [lo, hi]: "nice" steps of 1, 2 or 5 x 10^k,

@@ -314,5 +314,28 @@ TEST(ChartTest, LineChartDrawsEverySeries) {
   EXPECT_THROW(LineChart({Series{"bad", {0, 1}, {1}}}, o), core::UsageError);
 }
 
+TEST(ChartTest, ASeriesWithNothingToDrawHasNoColourSample) {
+  ChartOptions o;
+  o.log_y = true;
+  const double nan = std::nan("");
+  Series loss{"loss", {0, 1, 2}, {10, 5, 2}}, leg{"leg", {0, 1, 2}, {0, nan, -1}};
+  const cv::Mat img = LineChart({loss, leg}, o);
+  int blue = 0, orange = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      blue += At(img, x, y) == cv::Vec3b(180, 119, 31);
+      orange += At(img, x, y) == cv::Vec3b(14, 127, 255);
+    }
+  EXPECT_GT(blue, 100);
+  EXPECT_EQ(orange, 0);  // neither a line nor a legend sample in the second colour
+  // With one drawable point the sample is back.
+  leg.y = {0, 1, -1};
+  const cv::Mat one = LineChart({loss, leg}, o);
+  orange = 0;
+  for (int y = 0; y < one.rows; ++y)
+    for (int x = 0; x < one.cols; ++x) orange += At(one, x, y) == cv::Vec3b(14, 127, 255);
+  EXPECT_GT(orange, 10);
+}
+
 }  // namespace
 }  // namespace dsag::render
