@@ -242,8 +242,13 @@ int RunDemo(int argc, char** argv) {
   app.add_flag("--json", json, "Print the report (report.json) on stdout instead of a text summary");
   app.add_option("--format", format, "Estimator layout of the corpus")
       ->check(CLI::IsMember({"expose", "vibe"}));
-  app.add_option("--classes", synth.corpus.classes, "Action classes")->check(CLI::Range(2, 120));
-  app.add_option("--per-class", synth.corpus.per_class, "Sequences per class")
+  // The defaults differ with --quick, so the help states both instead of
+  // printing the --quick ones as if they were every run's.
+  app.add_option("--classes", synth.corpus.classes, "Action classes (default 6; with --quick 8)")
+      ->default_str("")
+      ->check(CLI::Range(2, 120));
+  app.add_option("--per-class", synth.corpus.per_class, "Sequences per class (default 40; with --quick 6)")
+      ->default_str("")
       ->check(CLI::Range(2, 1000));
   app.add_option("--seed", synth.corpus.seed, "Random seed")->check(WholeAtLeast(0));
   app.add_flag("--force", force, "Replace a previous demo in --out");

@@ -103,6 +103,14 @@ TEST(HelpTest, ShownDefaultsAreTheOptionStructsDefaults) {
   EXPECT_EQ(score.at("--seed").default_value, std::to_string(score_options.seed));
   EXPECT_EQ(score.at("--frames").default_value, std::to_string(score_options.frames));
   EXPECT_EQ(score.at("--block-size").default_value, std::to_string(score_options.mmd_block));
+
+  // demo's corpus defaults depend on --quick: the help states both rather
+  // than showing --quick's 8 x 6 as every run's (a full demo is 6 x 40).
+  const auto demo = ParseHelp({"demo"});
+  EXPECT_EQ(demo.at("--classes").default_value, "");
+  EXPECT_NE(demo.at("--classes").text.find("default 6; with --quick 8"), std::string::npos);
+  EXPECT_EQ(demo.at("--per-class").default_value, "");
+  EXPECT_NE(demo.at("--per-class").text.find("default 40; with --quick 6"), std::string::npos);
 }
 
 // A numeric option that shows no default must say what leaving it out does.
