@@ -50,15 +50,6 @@ if(DSAG_WITH_TORCH)
   endif()
 endif()
 
-# Build provenance: the git revision is written into every output file.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE DSAG_GIT_SHA OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT DSAG_GIT_SHA)
-  set(DSAG_GIT_SHA "unknown")
-endif()
-
 add_subdirectory(core)
 add_subdirectory(formats)
 add_subdirectory(refine)

@@ -13,6 +13,17 @@ dsag_library(core
     launcher.cc
   DEPS
     Eigen3::Eigen TBB::tbb spdlog::spdlog fmt::fmt)
-# Only version.cc sees the revision, so a new commit recompiles one file.
-set_source_files_properties(version.cc PROPERTIES COMPILE_DEFINITIONS
-  "DSAG_VERSION=\"${PROJECT_VERSION}\";DSAG_GIT_SHA=\"${DSAG_GIT_SHA}\"")
+# Build provenance: the git revision is written into every output file.
+# cmake/GitSha.cmake runs at every build and rewrites the header only when
+# the revision changes; only version.cc includes it, so a new commit
+# recompiles one file.
+set(DSAG_GIT_SHA_HEADER ${CMAKE_BINARY_DIR}/generated/dsag_git_sha.h)
+add_custom_target(dsag_git_sha
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_SOURCE_DIR} -DOUT=${DSAG_GIT_SHA_HEADER}
+          -P ${CMAKE_SOURCE_DIR}/cmake/GitSha.cmake
+  BYPRODUCTS ${DSAG_GIT_SHA_HEADER}
+  COMMENT "dsag: git revision"
+  VERBATIM)
+add_dependencies(dsag_core dsag_git_sha)
+set_source_files_properties(version.cc PROPERTIES COMPILE_DEFINITIONS "DSAG_VERSION=\"${PROJECT_VERSION}\"")
+target_include_directories(dsag_core PRIVATE ${CMAKE_BINARY_DIR}/generated)

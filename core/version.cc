@@ -1,6 +1,7 @@
 #include "core/version.h"
 
 #include "core/text.h"
+#include "dsag_git_sha.h"  // generated at build time (cmake/GitSha.cmake)
 
 #include <cstdlib>
 #include <ctime>

@@ -1,6 +1,8 @@
 // The dsag front end: dispatch, exit codes, version.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <nlohmann/json.hpp>
 
 #include "tests/cli/run_dsag.h"
@@ -39,6 +41,21 @@ TEST(CliTest, VersionJsonNamesEveryLibraryAndThreads) {
   EXPECT_EQ(j["torch_threads"], 2);
   EXPECT_EQ(j["ceres"].get<std::string>().substr(0, 2), "2.");
   EXPECT_EQ(j["hdf5"].get<std::string>().substr(0, 4), "1.10");
+}
+
+// The revision is taken at build time, not when CMake first ran: after a
+// commit and a rebuild, outputs name the new commit.
+TEST(CliTest, VersionNamesTheRevisionOfTheSourceTree) {
+  std::string head;
+  if (RunShell("git -C '" + SourcePath("") + "' rev-parse --short=12 HEAD 2>/dev/null", &head) != 0)
+    GTEST_SKIP() << "the source tree is not a git checkout";
+  while (!head.empty() && (head.back() == '\n' || head.back() == ' ')) head.pop_back();
+  const auto r = RunDsag({"version", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string sha = nlohmann::json::parse(r.out)["git_sha"].get<std::string>();
+  EXPECT_EQ(sha.substr(0, 12), head) << "rebuild after committing: the binary names another revision";
+  const std::string rest = sha.substr(std::min<size_t>(12, sha.size()));
+  EXPECT_TRUE(rest.empty() || rest == "-dirty") << sha;
 }
 
 TEST(CliTest, BadFlagValueIsAUsageError) {
