@@ -298,19 +298,22 @@ TEST(ChartTest, BarHeightsFollowValues) {
   EXPECT_THROW(BarChart({"a"}, {1, 2}, o), core::UsageError);
 }
 
+// Pixels of exactly `bgr` (the palette's first two: blue, orange).
+int CountColour(const cv::Mat& img, const cv::Vec3b& bgr) {
+  int n = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) n += At(img, x, y) == bgr;
+  return n;
+}
+const cv::Vec3b kBlue(180, 119, 31), kOrange(14, 127, 255);
+
 TEST(ChartTest, LineChartDrawsEverySeries) {
   ChartOptions o;
   o.log_y = true;
   Series loss{"loss", {0, 1, 2, 3}, {10, 5, 2, 1}}, kl{"kl", {0, 1, 2, 3}, {0.5, 0.4, 0.3, 0.2}};
   const cv::Mat img = LineChart({loss, kl}, o);
-  int blue = 0, orange = 0;
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) {
-      blue += At(img, x, y) == cv::Vec3b(180, 119, 31);
-      orange += At(img, x, y) == cv::Vec3b(14, 127, 255);
-    }
-  EXPECT_GT(blue, 100);
-  EXPECT_GT(orange, 100);
+  EXPECT_GT(CountColour(img, kBlue), 100);
+  EXPECT_GT(CountColour(img, kOrange), 100);
   EXPECT_THROW(LineChart({Series{"bad", {0, 1}, {1}}}, o), core::UsageError);
 }
 
@@ -320,21 +323,11 @@ TEST(ChartTest, ASeriesWithNothingToDrawHasNoColourSample) {
   const double nan = std::nan("");
   Series loss{"loss", {0, 1, 2}, {10, 5, 2}}, leg{"leg", {0, 1, 2}, {0, nan, -1}};
   const cv::Mat img = LineChart({loss, leg}, o);
-  int blue = 0, orange = 0;
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) {
-      blue += At(img, x, y) == cv::Vec3b(180, 119, 31);
-      orange += At(img, x, y) == cv::Vec3b(14, 127, 255);
-    }
-  EXPECT_GT(blue, 100);
-  EXPECT_EQ(orange, 0);  // neither a line nor a legend sample in the second colour
+  EXPECT_GT(CountColour(img, kBlue), 100);
+  EXPECT_EQ(CountColour(img, kOrange), 0);  // neither a line nor a legend sample in the second colour
   // With one drawable point the sample is back.
   leg.y = {0, 1, -1};
-  const cv::Mat one = LineChart({loss, leg}, o);
-  orange = 0;
-  for (int y = 0; y < one.rows; ++y)
-    for (int x = 0; x < one.cols; ++x) orange += At(one, x, y) == cv::Vec3b(14, 127, 255);
-  EXPECT_GT(orange, 10);
+  EXPECT_GT(CountColour(LineChart({loss, leg}, o), kOrange), 10);
 }
 
 }  // namespace
