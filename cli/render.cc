@@ -162,8 +162,12 @@ int RunRender(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--yaw", options.camera.yaw_deg, "Camera yaw, degrees");
   app.add_option("--pitch", options.camera.pitch_deg, "Camera pitch, degrees");
-  app.add_option("--up", options.camera.up, "Up axis of the data: y, -y, z or -z ('': told from the data)")
-      ->check(CLI::IsMember({"y", "-y", "z", "-z"}));
+  // The same values as --up of the commands that read NumPy sets
+  // (cli/canonical_options.h); render only turns its camera.
+  std::string up = "auto";
+  app.add_option("--up", up, "Up axis of the data: auto (told from head and feet, else y), y, -y, z or -z")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "y", "-y", "z", "-z"}));
   app.add_flag("--ortho", ortho, "Orthographic camera");
   app.add_flag("--no-insets", no_insets, "No magnified hands");
   app.add_flag("--no-grid", no_grid, "No ground grid");
@@ -224,7 +228,8 @@ int RunRender(int argc, char** argv) {
       others.push_back(other->ReadSequence(Partner(*reader, q, *other, pair)));
     }
     // Up axis: --up, else told from the data (core::DetectUpAxis), else y.
-    if (!app.count("--up")) {
+    options.camera.up = up;
+    if (up == "auto") {
       const core::UpAxisGuess g = core::DetectUpAxis(skeleton, q);
       options.camera.up = g.axis.empty() ? "y" : g.axis;
       if (g.axis.empty())

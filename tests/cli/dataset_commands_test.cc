@@ -173,6 +173,11 @@ TEST_F(DatasetCommandsTest, RenderWritesGifSvgAndNumpyInputsRightSideUp) {
   const auto forced = RunDsag({"render", "--in", dir_.File("gen.npy"), "--out", dir_.File("n.png"),
                                "--sheet", "2", "--up", "y", "--json", "-q"});
   EXPECT_EQ(nlohmann::json::parse(forced.out)["up"], "y");
+  // --up auto, the default shown in --help, is what leaving it out does.
+  const auto automatic = RunDsag({"render", "--in", dir_.File("gen.npy"), "--out", dir_.File("n.png"),
+                                  "--sheet", "2", "--up", "auto", "--json", "-q"});
+  ASSERT_EQ(automatic.exit_code, 0) << automatic.err;
+  EXPECT_EQ(nlohmann::json::parse(automatic.out)["up"], "-y");
 }
 
 TEST_F(DatasetCommandsTest, RenderComparesTwoFilesInOneVideo) {
