@@ -20,8 +20,14 @@ seeds=${3:-0 3}
 shift $(( $# < 3 ? $# : 3 ))
 dsag="$build/cli/dsag"
 [ -f "$demo/report.json" ] || "$dsag" demo --out "$demo" -q > /dev/null
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# DSAG_BENCH_WORK=DIR keeps the runs, sets and scores there.
+if [ -n "${DSAG_BENCH_WORK:-}" ]; then
+  work=$DSAG_BENCH_WORK
+  mkdir -p "$work"
+else
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+fi
 one() {  # seed train-options...
   local s=$1
   shift
@@ -42,19 +48,24 @@ for ((k = 0; k < ${#list[@]}; k += 2)); do
   for p in "${pids[@]}"; do wait "$p"; done
 done
 /usr/bin/python3 - "$demo/dataset.h5" "$work" "${list[@]}" <<'PY'
-import json, statistics as st, sys
+import json, os, statistics as st, sys
 import h5py, numpy as np
 real, work, seeds = sys.argv[1], sys.argv[2], sys.argv[3:]
 with h5py.File(real, "r") as f:
     names = [n.decode() if isinstance(n, bytes) else str(n) for n in f["classes/names"][:]]
     rl, rn = f["sequences/label"][:], f["sequences/num_frames"][:]
 for s in seeds:
-    fid, mmd, acc = [], [], []
+    fid, mmd, acc, div, pc_fid = [], [], [], [], []
     for g in range(5):
-        m = json.load(open(f"{work}/score_s{s}_g{g}/metrics.json"))["summary"]
+        j = json.load(open(f"{work}/score_s{s}_g{g}/metrics.json"))
+        m = j["summary"]
         fid.append(m["fid"]["mean"]); mmd.append(m["mmd_a"]["mean"]); acc.append(m["accuracy"]["mean"])
+        div.append(m["diversity_gen"]["mean"])
+        pc_fid.append(st.mean(c["fid"] for c in j["classes"]))  # per-class FID, mean over classes
+    chosen = json.load(open(f"{work}/s{s}/restarts/chosen.json")) if os.path.exists(f"{work}/s{s}/restarts/chosen.json") else {}
     print(f"seed {s}: FID {st.mean(fid):.3f} ± {st.stdev(fid):.3f}  MMD-A {st.mean(mmd):.4f} ± {st.stdev(mmd):.4f}"
-          f"  accuracy {st.mean(acc):.3f}")
+          f"  accuracy {st.mean(acc):.3f}  diversity {st.mean(div):.2f}  per-class FID {st.mean(pc_fid):.3f}"
+          f"  kept candidate {chosen.get('chosen_seed', '-')}")
     with h5py.File(f"{work}/s{s}_g0.h5", "r") as f:
         gl, gn = f["sequences/label"][:], f["sequences/num_frames"][:]
     errors = []

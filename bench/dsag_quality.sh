@@ -34,10 +34,14 @@ import json, sys
 rows = [("demo", "DSAG tiny, the demo's budget"), ("long", f"DSAG tiny, {sys.argv[1]} epochs"),
         ("class_mean", "class-mean motion"), ("other_class", "real, another class (floor)"),
         ("right_class", "real, right class (ceiling)")]
-print("| generated set | MMD-A | MMD-S | FID | accuracy | diversity | multimodality |")
-print("|---|---|---|---|---|---|---|")
+# Per-class FID (the mean over classes of each class's FID, metrics.json
+# "classes"): the pooled metrics cannot see a sample of the wrong class.
+print("| generated set | MMD-A | MMD-S | FID | per-class FID | accuracy | diversity | multimodality |")
+print("|---|---|---|---|---|---|---|---|")
 for key, name in rows:
-    s = json.load(open(f"score_{key}/metrics.json"))["summary"]
+    j = json.load(open(f"score_{key}/metrics.json"))
+    s = j["summary"]
     f = lambda m: f"{s[m]['mean']:.3f}"
-    print(f"| {name} | {f('mmd_a')} | {f('mmd_s')} | {f('fid')} | {f('accuracy')} | {f('diversity_gen')} | {f('multimodality_gen')} |")
+    pc = sum(c["fid"] for c in j["classes"]) / len(j["classes"])
+    print(f"| {name} | {f('mmd_a')} | {f('mmd_s')} | {f('fid')} | {pc:.3f} | {f('accuracy')} | {f('diversity_gen')} | {f('multimodality_gen')} |")
 PY
