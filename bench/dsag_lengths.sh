@@ -7,9 +7,11 @@
 # training the scores' mean and spread and, per class, the generated lengths
 # beside the real ones (docs/BENCHMARKS.md, "The duration decoder").
 #
-# Each seed s tries the candidates s, s+1, s+2 and keeps one, so seeds closer
-# than 3 may keep the same candidate and give the same training: space them
-# by 3 (0 3 6 9).
+# Each seed s tries the candidates s, s+1, s+2 (and, while none has left the
+# static-pose plateau, up to s+5: tiny's restart_more) and keeps one, so
+# seeds closer than that may keep the same candidate and give the same
+# training: space them by 3 (0 3 6 9) to compare first candidates, by 6 to
+# keep every training's candidates apart.
 #
 #   bash bench/dsag_lengths.sh [build] [demo dir] [seeds] [train options ...]
 #   bash bench/dsag_lengths.sh build /tmp/demo "0 3" --set duration_hidden=relu

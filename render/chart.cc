@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <string>
+#include <vector>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -63,6 +65,24 @@ void DrawAxes(cv::Mat* img, const Frame& f, const ChartOptions& o) {
   if (!o.y_label.empty()) PutText(img, o.y_label, {8, f.plot.y - 10});
   if (!o.x_label.empty())
     PutText(img, o.x_label, {f.plot.x + (f.plot.width - TextWidth(o.x_label)) / 2, o.height - 8});
+}
+
+// The legend's box in the plot's top-right corner, wide enough for the
+// colour sample (`sample` px before each name) and the longest name: what is
+// drawn under it is faded to 15 %, so the lines that run beneath do not
+// cross the names. Returns the left edge of the entries.
+int LegendBox(cv::Mat* img, const Frame& f, const std::vector<std::string>& names, int sample) {
+  int widest = 0;
+  for (const auto& n : names) widest = std::max(widest, TextWidth(n));
+  const int width = std::min(f.plot.width, widest + sample + 10);
+  const int lx = f.plot.x + f.plot.width - width + 4;
+  const cv::Rect box = cv::Rect(lx - 6, f.plot.y + 3, width, 18 * static_cast<int>(names.size()) + 6) &
+                       cv::Rect(0, 0, img->cols, img->rows);
+  if (box.area() > 0) {
+    cv::Mat under = (*img)(box);
+    cv::addWeighted(under, 0.15, cv::Mat(under.size(), under.type(), kBg), 0.85, 0, under);
+  }
+  return lx;
 }
 
 }  // namespace
@@ -151,13 +171,16 @@ cv::Mat GroupedBarChart(const std::vector<std::string>& labels,
             .copyTo(img(cv::Rect(left, y0 - 10, rotated.cols, h)));
     }
   }
-  if (series.size() > 1)
+  if (series.size() > 1) {
+    std::vector<std::string> names;
+    for (const auto& s : series) names.push_back(s.name);
+    const int lx = LegendBox(&img, f, names, 20);
     for (size_t k = 0; k < series.size(); ++k) {
       const int ly = f.plot.y + 16 + 18 * static_cast<int>(k);
-      const int lx = f.plot.x + f.plot.width - 150;
       cv::rectangle(img, {lx, ly - 9}, {lx + 14, ly + 1}, kPalette[k % kColours], -1);
       PutText(&img, series[k].name, {lx + 20, ly});
     }
+  }
   return img;
 }
 
@@ -185,6 +208,8 @@ cv::Mat LineChart(const std::vector<Series>& series, const ChartOptions& o) {
     const std::string s = FormatTick(t);
     PutText(&img, s, {x - TextWidth(s) / 2, f.plot.y + f.plot.height + 16});
   }
+  std::vector<bool> drawn(series.size(), false);
+  std::vector<std::string> names;
   for (size_t k = 0; k < series.size(); ++k) {
     const cv::Scalar c = kPalette[k % kColours];
     std::vector<cv::Point> pts;
@@ -196,11 +221,16 @@ cv::Mat LineChart(const std::vector<Series>& series, const ChartOptions& o) {
     }
     if (pts.size() > 1) cv::polylines(img, pts, false, c, 2, cv::LINE_AA);
     if (pts.size() == 1) cv::circle(img, pts[0], 3, c, -1, cv::LINE_AA);
+    drawn[k] = !pts.empty();
+    names.push_back(series[k].name);
+  }
+  // The legend over every line.
+  const int lx = LegendBox(&img, f, names, 26);
+  for (size_t k = 0; k < series.size(); ++k) {
     const int ly = f.plot.y + 16 + 18 * static_cast<int>(k);
-    const int lx = f.plot.x + f.plot.width - 150;
     // A series with nothing drawn keeps its legend row, without a colour
     // sample that would point at a line that is not there.
-    if (!pts.empty()) cv::line(img, {lx, ly - 4}, {lx + 20, ly - 4}, c, 2, cv::LINE_AA);
+    if (drawn[k]) cv::line(img, {lx, ly - 4}, {lx + 20, ly - 4}, kPalette[k % kColours], 2, cv::LINE_AA);
     PutText(&img, series[k].name, {lx + 26, ly});
   }
   return img;

@@ -330,5 +330,23 @@ TEST(ChartTest, ASeriesWithNothingToDrawHasNoColourSample) {
   EXPECT_GT(CountColour(LineChart({loss, leg}, o), kOrange), 10);
 }
 
+TEST(ChartTest, LinesUnderTheLegendAreFaded) {
+  // A flat line at the top of the plot runs through the legend's rows: in
+  // the legend's right part (names, no colour samples) none of its pixels
+  // keep their colour; left of the legend they do.
+  ChartOptions o;
+  Series top{"top", {0, 10}, {1, 1}}, low{"a longer name", {0, 10}, {0, 0}};
+  const cv::Mat img = LineChart({top, low}, o);
+  const int right = 70 + (o.width - 90);  // the plot spans x in [70, right)
+  auto blue_in = [&](int x0, int x1) {
+    int n = 0;
+    for (int y = 40; y < 100; ++y)
+      for (int x = x0; x < x1; ++x) n += At(img, x, y) == kBlue;
+    return n;
+  };
+  EXPECT_EQ(blue_in(right - 30, right - 4), 0);
+  EXPECT_GT(blue_in(80, 200), 100);
+}
+
 }  // namespace
 }  // namespace dsag::render
