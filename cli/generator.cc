@@ -310,8 +310,9 @@ void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>&
     bool drawn = false;
     for (const auto& e : log) {
       s.x.push_back(e.epoch);
-      const double v = e.Term(name);  // NaN where absent; a log axis has no place for 0
-      s.y.push_back(v > 0 ? v : std::nan(""));
+      // NaN where absent; LineChart skips it, and 0, which a log axis has no place for.
+      const double v = e.Term(name);
+      s.y.push_back(v);
       drawn = drawn || (v > 0 && std::isfinite(v));
     }
     // E.g. "leg" on a corpus without leg classes: say why there is no line.
@@ -329,9 +330,6 @@ void WriteLossChart(const std::string& path, const std::vector<model::EpochRow>&
   chart.title = "DSAG training loss (terms unweighted)";
   chart.x_label = "epoch";
   chart.log_y = true;
-  for (auto& s : series)
-    for (double& y : s.y)
-      if (!(y > 0)) y = std::nan("");
   render::WriteImage(path, render::LineChart(series, chart));
 }
 

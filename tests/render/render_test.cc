@@ -279,6 +279,17 @@ TEST(ChartTest, NiceTicksUseOneTwoFiveSteps) {
   EXPECT_EQ(t.back(), 40);
 }
 
+// Pixels of exactly `bgr` (the palette's first two: blue, orange) in `roi`
+// (the whole image by default).
+int CountColour(const cv::Mat& img, const cv::Vec3b& bgr, cv::Rect roi = cv::Rect()) {
+  if (roi.area() == 0) roi = cv::Rect(0, 0, img.cols, img.rows);
+  int n = 0;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) n += At(img, x, y) == bgr;
+  return n;
+}
+const cv::Vec3b kBlue(180, 119, 31), kOrange(14, 127, 255);
+
 TEST(ChartTest, BarHeightsFollowValues) {
   ChartOptions o;
   o.title = "per-class FID";
@@ -286,10 +297,7 @@ TEST(ChartTest, BarHeightsFollowValues) {
   ASSERT_EQ(img.cols, 800);
   // The plot spans x in [70, 780); bar i is centred at 70 + (i + 0.5) * 710 / 3.
   auto column_bar_pixels = [&](int i) {
-    const int x = 70 + static_cast<int>((i + 0.5) * 710 / 3);
-    int n = 0;
-    for (int y = 0; y < img.rows; ++y) n += At(img, x, y) == cv::Vec3b(180, 119, 31);
-    return n;
+    return CountColour(img, kBlue, cv::Rect(70 + static_cast<int>((i + 0.5) * 710 / 3), 0, 1, img.rows));
   };
   const int a = column_bar_pixels(0), b = column_bar_pixels(1), c = column_bar_pixels(2);
   EXPECT_EQ(b, 0);
@@ -298,14 +306,6 @@ TEST(ChartTest, BarHeightsFollowValues) {
   EXPECT_THROW(BarChart({"a"}, {1, 2}, o), core::UsageError);
 }
 
-// Pixels of exactly `bgr` (the palette's first two: blue, orange).
-int CountColour(const cv::Mat& img, const cv::Vec3b& bgr) {
-  int n = 0;
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) n += At(img, x, y) == bgr;
-  return n;
-}
-const cv::Vec3b kBlue(180, 119, 31), kOrange(14, 127, 255);
 
 TEST(ChartTest, LineChartDrawsEverySeries) {
   ChartOptions o;
@@ -338,14 +338,8 @@ TEST(ChartTest, LinesUnderTheLegendAreFaded) {
   Series top{"top", {0, 10}, {1, 1}}, low{"a longer name", {0, 10}, {0, 0}};
   const cv::Mat img = LineChart({top, low}, o);
   const int right = 70 + (o.width - 90);  // the plot spans x in [70, right)
-  auto blue_in = [&](int x0, int x1) {
-    int n = 0;
-    for (int y = 40; y < 100; ++y)
-      for (int x = x0; x < x1; ++x) n += At(img, x, y) == kBlue;
-    return n;
-  };
-  EXPECT_EQ(blue_in(right - 30, right - 4), 0);
-  EXPECT_GT(blue_in(80, 200), 100);
+  EXPECT_EQ(CountColour(img, kBlue, cv::Rect(right - 30, 40, 26, 60)), 0);
+  EXPECT_GT(CountColour(img, kBlue, cv::Rect(80, 40, 120, 60)), 100);
 }
 
 }  // namespace
